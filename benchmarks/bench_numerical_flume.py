@@ -10,6 +10,7 @@ Saves ``benchmarks/results/numerical_flume.json``.
     python benchmarks/bench_numerical_flume.py             # quick resolution d0 = 1 cm
     python benchmarks/bench_numerical_flume.py --d0 0.005  # the shipped resolution (about 40 min each)
     python benchmarks/bench_numerical_flume.py --variants a --set collisional_stress.alpha=1.0 --out ...
+    python benchmarks/bench_numerical_flume.py --d0 0.005 --variants b --progress --keep runs/  # keep the run file
 """
 from __future__ import annotations
 
@@ -44,8 +45,10 @@ PROFILE_TIME_S = 2.0
 
 
 class Fronts(Probe):
-    def __init__(self):
+    def __init__(self, progress: bool = False):
         self.rows: list[tuple[float, float]] = []
+        self.progress = progress
+        self.started = time.perf_counter()
 
 
     def write(self, sim):
@@ -54,6 +57,9 @@ class Fronts(Probe):
         x = s.position[0, :n][s.is_fluid[:n] == 1]
         inside = x[x <= FLUME_END_M]
         self.rows.append((sim.time_s, float(inside.max()) if inside.size else float("nan")))
+        if self.progress and len(self.rows) % 4 == 1:
+            print(f"  t = {sim.time_s:.2f} s, front {self.rows[-1][1]:.3f} m, {n} particles, "
+                  f"wall {time.perf_counter() - self.started:.0f} s", flush=True)
 
     def at(self, t: float) -> float:
         times = np.array([r[0] for r in self.rows])
@@ -61,10 +67,10 @@ class Fronts(Probe):
         return self.rows[k][1] if abs(times[k] - t) < 1e-6 else float("nan")
 
 
-def run_variant(label: str, overrides: list[str], d0: float, folder: Path) -> dict:
+def run_variant(label: str, overrides: list[str], d0: float, folder: Path, progress: bool = False) -> dict:
     scene = load_scene("numerical-flume-3d", [f"numerics.d0={d0}", "outputs.interval=0.05"] + overrides)
     path = folder / f"flume_{label[0]}.nc"
-    fronts = Fronts()
+    fronts = Fronts(progress)
     sim = Simulation(scene, writers=[fronts, NetcdfWriter(path)])
     wall = time.perf_counter()
     error = ""
@@ -99,13 +105,17 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="extra scene override for every variant (repeatable), e.g. collisional_stress.alpha=1.0")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "numerical_flume.json"))
+    parser.add_argument("--progress", action="store_true", help="print simulated time, front and wall time as it runs")
+    parser.add_argument("--keep", metavar="DIR", help="keep each variant's netCDF run file in DIR (default: discarded)")
     args = parser.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(args.keep) if args.keep else Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
         for label, overrides in VARIANTS.items():
             if label[0] not in args.variants:
                 continue
-            rows.append(run_variant(label, overrides + args.set, args.d0, Path(tmp)))
+            rows.append(run_variant(label, overrides + args.set, args.d0, folder, args.progress))
             r = rows[-1]
             print(f"{label:16s} fronts {[r.get(f'front_m_at_{t}s') for t in FRONT_TIMES]} m; at x = 1.2 m, t = 2 s: "
                   f"surface {r.get('surface_velocity_m_per_s')} m/s, near bed {r.get('near_bed_velocity_m_per_s')} m/s "
