@@ -1,7 +1,9 @@
 """numerical-flume-3d, the report's three variants (Fig-16/17; SPEC section 5): (a) the
 collisional stress model, (b) Newtonian with water viscosity, (c) Newtonian with
-nu = 1e-4 m^2/s. For each: the front (farthest fluid particle still in the flume,
-x <= 2 m) at 0.5, 1.0 and 1.5 s, and the velocity profile at x = 1.2 m, t = 2.0 s on the
+nu = 1e-4 m^2/s. For each: the front at 0.5, 1.0 and 1.5 s, as the farthest fluid
+particle still in the flume (x <= 2 m) and as the bulk front (the end of the flow at least
+d0/2 deep, :func:`bulk_front`; the report's Fig-16 does not say which it shows), and the
+velocity profile at x = 1.2 m, t = 2.0 s on the
 d0 grid of workbench/gridding.py (surface velocity, the velocity of the lowest grid node
 above the bed, flow depth), next to the report's statements.
 
@@ -36,41 +38,60 @@ REPORT = {
     "a: stress model": "front ~0.7 m at 0.5 s, past 1.3 m at 1.0 s, near steady from 1.5 s; at x = 1.2 m, t = 2 s: "
                        "surface ~2.5 m/s, near-bed close to 0 with a steep gradient",
     "b: nu = 1e-6": "front already at 1.0 m at 0.5 s, steady from 1.0 s; flat profile, >= 2.5 m/s near the bed",
-    "c: nu = 1e-4": "surface ~2.5 m/s, in between (a) and (b), >= 1.5 m/s near the bed",
+    "c: nu = 1e-4": "front and velocities at 0.5 s like (a) (~0.7 m) but above 1 m/s near the bed; at x = 1.2 m, "
+                    "t = 2 s: surface ~2.5 m/s, in between (a) and (b), >= 1.5 m/s near the bed",
 }
 FRONT_TIMES = (0.5, 1.0, 1.5)
 FLUME_END_M = 2.0
+FLUME_WIDTH_M = 0.07
 STATION_M = 1.2
 PROFILE_TIME_S = 2.0
 
 
+def bulk_front(x: np.ndarray, d0: float, width_m: float = FLUME_WIDTH_M) -> float:
+    """Downstream end (m) of the flow whose volume depth ``count d0^3 / (2 d0 width)`` over
+    bins of ``2 d0`` along x is at least ``d0 / 2``: the leading sparse spray of a thin
+    sheet (a particle every few centimetres, ahead of the body) is not counted."""
+    x = x[x <= FLUME_END_M]
+    if x.size == 0:
+        return float("nan")
+    edges = np.arange(x.min(), x.max() + 2.0 * d0, 2.0 * d0)
+    counts, edges = np.histogram(x, edges)
+    depth = counts * d0**3 / (2.0 * d0 * width_m)
+    full = np.nonzero(depth >= 0.5 * d0)[0]
+    return float(edges[full[-1] + 1]) if full.size else float("nan")
+
+
 class Fronts(Probe):
-    def __init__(self, progress: bool = False):
-        self.rows: list[tuple[float, float]] = []
+    """Farthest fluid particle inside the flume and the bulk front (:func:`bulk_front`)
+    at every output."""
+
+    def __init__(self, d0: float, progress: bool = False):
+        self.rows: list[tuple[float, float, float]] = []
+        self.d0 = d0
         self.progress = progress
         self.started = time.perf_counter()
-
 
     def write(self, sim):
         s = sim.state
         n = s.n_active
         x = s.position[0, :n][s.is_fluid[:n] == 1]
         inside = x[x <= FLUME_END_M]
-        self.rows.append((sim.time_s, float(inside.max()) if inside.size else float("nan")))
+        self.rows.append((sim.time_s, float(inside.max()) if inside.size else float("nan"), bulk_front(x, self.d0)))
         if self.progress and len(self.rows) % 4 == 1:
-            print(f"  t = {sim.time_s:.2f} s, front {self.rows[-1][1]:.3f} m, {n} particles, "
-                  f"wall {time.perf_counter() - self.started:.0f} s", flush=True)
+            print(f"  t = {sim.time_s:.2f} s, front {self.rows[-1][1]:.3f} m (bulk {self.rows[-1][2]:.3f} m), "
+                  f"{n} particles, wall {time.perf_counter() - self.started:.0f} s", flush=True)
 
-    def at(self, t: float) -> float:
+    def at(self, t: float, column: int = 1) -> float:
         times = np.array([r[0] for r in self.rows])
         k = int(np.argmin(np.abs(times - t)))
-        return self.rows[k][1] if abs(times[k] - t) < 1e-6 else float("nan")
+        return self.rows[k][column] if abs(times[k] - t) < 1e-6 else float("nan")
 
 
 def run_variant(label: str, overrides: list[str], d0: float, folder: Path, progress: bool = False) -> dict:
     scene = load_scene("numerical-flume-3d", [f"numerics.d0={d0}", "outputs.interval=0.05"] + overrides)
     path = folder / f"flume_{label[0]}.nc"
-    fronts = Fronts(progress)
+    fronts = Fronts(d0, progress)
     sim = Simulation(scene, writers=[fronts, NetcdfWriter(path)])
     wall = time.perf_counter()
     error = ""
@@ -83,6 +104,7 @@ def run_variant(label: str, overrides: list[str], d0: float, folder: Path, progr
            "max_particles": int(sim.state.n_active), "removed": int(sim.state.removed_total), "error": error,
            "report": REPORT[label]}
     row.update({f"front_m_at_{t}s": round(fronts.at(t), 3) for t in FRONT_TIMES})
+    row.update({f"bulk_front_m_at_{t}s": round(fronts.at(t, 2), 3) for t in FRONT_TIMES})
     if not error:
         prof = station_profiles(path, [STATION_M], [PROFILE_TIME_S], y=0.035)
         u = prof["u"].isel(time=0, station=0)
@@ -117,7 +139,8 @@ def main() -> None:
                 continue
             rows.append(run_variant(label, overrides + args.set, args.d0, folder, args.progress))
             r = rows[-1]
-            print(f"{label:16s} fronts {[r.get(f'front_m_at_{t}s') for t in FRONT_TIMES]} m; at x = 1.2 m, t = 2 s: "
+            print(f"{label:16s} fronts {[r.get(f'front_m_at_{t}s') for t in FRONT_TIMES]} m "
+                  f"(bulk {[r.get(f'bulk_front_m_at_{t}s') for t in FRONT_TIMES]} m); at x = 1.2 m, t = 2 s: "
                   f"surface {r.get('surface_velocity_m_per_s')} m/s, near bed {r.get('near_bed_velocity_m_per_s')} m/s "
                   f"(z = {r.get('near_bed_height_m')} m), depth {r.get('flow_depth_m')} m; wall {r['wall_s']} s "
                   f"{r['error']}\n    report: {r['report']}", flush=True)
