@@ -10,7 +10,7 @@ above the bed, flow depth), next to the report's statements.
 Saves ``benchmarks/results/numerical_flume.json``.
 
     python benchmarks/bench_numerical_flume.py             # quick resolution d0 = 1 cm
-    python benchmarks/bench_numerical_flume.py --d0 0.005  # the shipped resolution (about 40 min each)
+    python benchmarks/bench_numerical_flume.py --d0 0.005  # the shipped resolution (about 2 h each on 2 cores)
     python benchmarks/bench_numerical_flume.py --variants a --set collisional_stress.alpha=1.0 --out ...
     python benchmarks/bench_numerical_flume.py --d0 0.005 --variants b --progress --keep runs/  # keep the run file
 """
