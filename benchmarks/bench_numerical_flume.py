@@ -11,7 +11,7 @@ Saves ``benchmarks/results/numerical_flume.json``.
 
     python benchmarks/bench_numerical_flume.py             # quick resolution d0 = 1 cm
     python benchmarks/bench_numerical_flume.py --d0 0.005  # the shipped resolution (about 2 h each on 2 cores)
-    python benchmarks/bench_numerical_flume.py --variants a --set collisional_stress.alpha=1.0 --out ...
+    python benchmarks/bench_numerical_flume.py --variants a --set collisional_stress.alpha=0.08 --out ...
     python benchmarks/bench_numerical_flume.py --d0 0.005 --variants b --progress --keep runs/  # keep the run file
 """
 from __future__ import annotations
@@ -125,7 +125,7 @@ def main() -> None:
     parser.add_argument("--d0", type=float, default=0.01, help="particle spacing, m (shipped 0.005)")
     parser.add_argument("--variants", default="abc", help="which of a, b, c to run")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="extra scene override for every variant (repeatable), e.g. collisional_stress.alpha=1.0")
+                        help="extra scene override for every variant (repeatable), e.g. collisional_stress.alpha=0.08")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "numerical_flume.json"))
     parser.add_argument("--progress", action="store_true", help="print simulated time, front and wall time as it runs")
     parser.add_argument("--keep", metavar="DIR", help="keep each variant's netCDF run file in DIR (default: discarded)")
