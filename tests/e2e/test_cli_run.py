@@ -122,18 +122,28 @@ def test_interrupted_run_keeps_every_finished_snapshot(tmp_path):
                              # the file could not be read for a while on a loaded machine
                              "--set", "numerics.end_time=10.0", "--quiet"],
                             stderr=subprocess.PIPE, text=True, env=env)
-    deadline = time.time() + 240
-    while time.time() < deadline:
-        time.sleep(0.5)
-        if out.exists():
-            try:
-                with xr.open_dataset(out) as ds:
-                    if ds.sizes["time"] >= 3:
-                        break
-            except (OSError, ValueError):
-                pass
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    try:
+        deadline = time.time() + 240
+        while time.time() < deadline:
+            time.sleep(0.5)
+            if out.exists():
+                try:
+                    with xr.open_dataset(out) as ds:
+                        if ds.sizes["time"] >= 3:
+                            break
+                except (OSError, ValueError):
+                    pass
+        proc.send_signal(signal.SIGINT)
+        try:
+            _, err = proc.communicate(timeout=120)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            _, err = proc.communicate()
+            pytest.fail(f"the run did not stop within 120 s of SIGINT; its stderr: {err[-2000:]}")
+    finally:
+        if proc.poll() is None:  # never leave the run behind to load the rest of the suite
+            proc.kill()
+            proc.communicate()
     assert proc.returncode == 130, err
     assert "interrupted at t =" in err and "snapshots kept" in err
     with xr.open_dataset(out) as ds:
