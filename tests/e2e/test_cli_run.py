@@ -117,9 +117,12 @@ def test_interrupted_run_keeps_every_finished_snapshot(tmp_path):
     out = tmp_path / "cut.nc"
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen([sys.executable, "-m", "workbench.cli", "run", "dam-break-2d", "-o", str(out),
-                             "--set", "numerics.d0=0.01", "--set", "outputs.interval=0.005",
+                             "--set", "numerics.d0=0.01", "--set", "outputs.interval=0.05",
                              # long enough (a minute or more) that the signal lands mid-run even when
-                             # the file could not be read for a while on a loaded machine
+                             # the file could not be read for a while on a loaded machine; a snapshot
+                             # every 0.05 s (about 0.4 s of wall time on a quiet machine) leaves the file
+                             # closed most of the time, so that this test can read it (at 0.005 s the
+                             # writer held it open almost always and the run ended unread)
                              "--set", "numerics.end_time=10.0", "--quiet"],
                             stderr=subprocess.PIPE, text=True, env=env)
     try:
@@ -133,6 +136,8 @@ def test_interrupted_run_keeps_every_finished_snapshot(tmp_path):
                             break
                 except (OSError, ValueError):
                     pass
+            if proc.poll() is not None:
+                pytest.fail(f"the run ended (status {proc.returncode}) before 3 snapshots could be read")
         proc.send_signal(signal.SIGINT)
         try:
             _, err = proc.communicate(timeout=120)
@@ -149,7 +154,7 @@ def test_interrupted_run_keeps_every_finished_snapshot(tmp_path):
     with xr.open_dataset(out) as ds:
         k = ds.sizes["time"]
         assert k >= 3
-        np.testing.assert_allclose(ds.time.values, 0.005 * np.arange(k), atol=1e-9)
+        np.testing.assert_allclose(ds.time.values, 0.05 * np.arange(k), atol=1e-9)
         assert np.isfinite(ds.x.isel(time=k - 1).values).sum() > 0
 
 
