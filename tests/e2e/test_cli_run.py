@@ -117,14 +117,14 @@ def test_interrupted_run_keeps_every_finished_snapshot(tmp_path):
     out = tmp_path / "cut.nc"
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     proc = subprocess.Popen([sys.executable, "-m", "workbench.cli", "run", "dam-break-2d", "-o", str(out),
-                             "--set", "numerics.d0=0.01", "--set", "outputs.interval=0.05",
+                             "--set", "numerics.d0=0.01", "--set", "outputs.interval=0.005",
                              # long enough (a minute or more) that the signal lands mid-run even when
-                             # the file could not be read for a while on a loaded machine; a snapshot
-                             # every 0.05 s (about 0.4 s of wall time on a quiet machine) leaves the file
-                             # closed most of the time, so that this test can read it (at 0.005 s the
-                             # writer held it open almost always and the run ended unread)
+                             # the file could not be read for a while on a loaded machine
                              "--set", "numerics.end_time=10.0", "--quiet"],
-                            stderr=subprocess.PIPE, text=True, env=env)
+                            stderr=subprocess.PIPE, text=True, env=env,
+                            # a suite started in the background (`cmd &`) inherits SIGINT ignored,
+                            # and so would the run: give it the default disposition a terminal has
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.time() + 240
         while time.time() < deadline:
@@ -154,7 +154,7 @@ def test_interrupted_run_keeps_every_finished_snapshot(tmp_path):
     with xr.open_dataset(out) as ds:
         k = ds.sizes["time"]
         assert k >= 3
-        np.testing.assert_allclose(ds.time.values, 0.05 * np.arange(k), atol=1e-9)
+        np.testing.assert_allclose(ds.time.values, 0.005 * np.arange(k), atol=1e-9)
         assert np.isfinite(ds.x.isel(time=k - 1).values).sum() > 0
 
 
