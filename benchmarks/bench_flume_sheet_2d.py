@@ -40,13 +40,12 @@ dimension = 2
 min = [-0.15, -0.1]
 max = [2.3, 0.4]
 [numerics]
-d0 = {d0}
+d0 = 0.01
 sound_speed = 25.0
 courant = 0.2
 end_time = 2.0
 [scheme]
 variant = "stabilised"
-density_diffusion = {delta}
 [gravity]
 slope_deg = 15.0
 [materials.water]
@@ -65,7 +64,7 @@ max = [2.0, 0.15]
 wall_layers = 2
 dummy_layers = 1
 open_faces = ["x_max"]
-slip = {{bottom = "no-slip", x_min = "no-slip"}}
+slip = {bottom = "no-slip", x_min = "no-slip"}
 [outputs]
 interval = 0.1
 fields = ["p", "n", "kind"]
@@ -91,7 +90,7 @@ def energy_per_mass(x, z, u, w, slope_deg: float = 15.0) -> float:
 
 
 def measure(d0: float, delta: float, overrides: list[str] | None = None) -> dict:
-    sim = Simulation(loads_scene(SCENE.format(d0=d0, delta=delta), overrides or []))
+    sim = Simulation(loads_scene(SCENE, [f"numerics.d0={d0}", f"scheme.density_diffusion={delta}"] + (overrides or [])))
     s = sim.state
     row = {"d0_m": d0, "density_diffusion": delta, "overrides": overrides or [], "error": ""}
     samples = []
