@@ -12,6 +12,10 @@ References
   (2 Newtonian, 3/2 Bagnold). :func:`fit_power_profile` fits ``u_s`` and ``k`` together
   (least squares over the layers), :func:`shape_rms` is the RMS of ``u/u_s`` against the
   shape with a given ``k`` over the depth.
+- The collisional stress with the ``equilibrium`` temperature (SPEC section 4) is
+  ``tau / rho = K (du/dz)^2`` (:func:`bagnold_coefficient`); the uniform flow then has
+  ``u_s = (2/3) sqrt(g sin theta / K) h^(3/2)`` (:func:`bagnold_surface_velocity`) and
+  carries ``q = (3/5) u_s h`` per unit width (:func:`bagnold_uniform_depth` inverts it).
 """
 from __future__ import annotations
 
@@ -22,7 +26,9 @@ import numpy as np
 import xarray as xr
 from scipy.optimize import minimize_scalar
 
+from solver.kernels.stress import collisional_viscosity
 from solver.run import Probe
+from solver.scene import CollisionalStress
 
 
 def layer_profile(z_m: Sequence[np.ndarray], u_m_per_s: Sequence[np.ndarray], d0_m: float) -> xr.Dataset:
@@ -62,6 +68,35 @@ def half_poiseuille(z_m: np.ndarray, depth_m: float, slope_deg: float, nu_m2_per
     drive = g_m_per_s2 * math.sin(math.radians(slope_deg)) / nu_m2_per_s
     z = np.asarray(z_m, float)
     return drive * (depth_m * z - 0.5 * z * z)
+
+
+def bagnold_coefficient(stress: CollisionalStress, density_kg_per_m3: float) -> float:
+    """``K`` (m^2) of ``tau / rho = K (du/dz)^2`` for the collisional stress with the
+    ``equilibrium`` temperature ``T = d_m^2 |gamma_dot|^2 / (15 (1 - e))``: the solver's
+    viscosity ``mu_c(T)`` at ``|gamma_dot| = 1 1/s``, over the mixture density."""
+    temperature = stress.grain_diameter_m ** 2 / (15.0 * (1.0 - stress.restitution))
+    mu = collisional_viscosity(temperature, stress.concentration, stress.max_concentration,
+                               stress.grain_density_kg_per_m3, stress.grain_diameter_m, stress.restitution,
+                               stress.alpha)
+    return float(mu) / density_kg_per_m3
+
+
+def _bagnold_drive(slope_deg: float, coefficient_m2: float, g_m_per_s2: float) -> float:
+    return math.sqrt(g_m_per_s2 * math.sin(math.radians(slope_deg)) / coefficient_m2)
+
+
+def bagnold_surface_velocity(depth_m: float, slope_deg: float, coefficient_m2: float,
+                             g_m_per_s2: float = 9.81) -> float:
+    """Surface velocity (m/s) of the uniform flow of depth ``h`` with ``tau/rho = K (du/dz)^2``:
+    ``(2/3) sqrt(g sin theta / K) h^(3/2)``."""
+    return 2.0 / 3.0 * _bagnold_drive(slope_deg, coefficient_m2, g_m_per_s2) * depth_m ** 1.5
+
+
+def bagnold_uniform_depth(discharge_m2_per_s: float, slope_deg: float, coefficient_m2: float,
+                          g_m_per_s2: float = 9.81) -> float:
+    """Depth (m) of the uniform Bagnold flow that carries ``q`` (m^2/s per unit width):
+    ``q = (2/5) sqrt(g sin theta / K) h^(5/2)``."""
+    return (discharge_m2_per_s / (0.4 * _bagnold_drive(slope_deg, coefficient_m2, g_m_per_s2))) ** 0.4
 
 
 def _used(profile: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
