@@ -22,7 +22,8 @@ import numpy as np
 
 from solver.run import Simulation, SimulationUnstable
 from solver.scene import load_scene
-from workbench.uniform_flow import ProfileProbe, fit_power_profile, half_poiseuille, shape_rms
+from workbench.uniform_flow import (ProfileProbe, bagnold_coefficient, bagnold_surface_velocity, fit_power_profile,
+                                    half_poiseuille, shape_rms)
 
 TEMPERATURES = ("equilibrium", "report", "kinetic")
 
@@ -50,9 +51,12 @@ def run(name: str, overrides: list[str], window_s: float) -> dict:
                flow_depth_m=round(profile.attrs["flow_depth_m"], 5),
                profile_z_m=np.round(profile["z"].values, 5).tolist(),
                profile_u_m_per_s=np.round(profile["u"].values, 5).tolist())
+    block = scene.fluid_blocks[0]
+    depth = block.max_m[-1] - block.min_m[-1]
+    if scene.physics.collisional_stress and scene.collisional_stress.temperature.value == "equilibrium":
+        k = bagnold_coefficient(scene.collisional_stress, scene.materials[block.material].density_kg_per_m3)
+        row.update(u_s_bagnold_m_per_s=round(bagnold_surface_velocity(depth, scene.gravity.slope_deg, k), 4))
     if not scene.physics.collisional_stress:
-        block = scene.fluid_blocks[0]
-        depth = block.max_m[-1] - block.min_m[-1]
         nu = next(iter(scene.materials.values())).kinematic_viscosity_m2_per_s
         ref = half_poiseuille(profile["z"].values, depth, scene.gravity.slope_deg, nu)
         u_ref = half_poiseuille(np.array([depth]), depth, scene.gravity.slope_deg, nu)[0]
@@ -84,7 +88,8 @@ def main() -> None:
                              f"collisional_stress.temperature={temperature}"], args.window))
             r = rows[-1]
             print(f"stress T={temperature:11s} d0={d0:.4f}  u_s={r.get('u_s_fit_m_per_s', float('nan')):.4f} m/s  "
-                  f"k={r.get('exponent_k', float('nan')):.3f}  rms={r.get('rms_vs_bagnold', float('nan')):.4f}  "
+                  f"(Bagnold {r.get('u_s_bagnold_m_per_s', '-')})  k={r.get('exponent_k', float('nan')):.3f}  "
+                  f"rms={r.get('rms_vs_bagnold', float('nan')):.4f}  "
                   f"wall {r['wall_s']} s  {r['error']}", flush=True)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps({"runs": rows}, indent=1))
