@@ -41,6 +41,9 @@ NUMERICAL_FLUME_VARIANTS = (
     ("(b) Newtonian, nu = 1e-6 m2/s", ("physics.collisional_stress=false",
                                        "materials.{material}.kinematic_viscosity=1e-6")),
     ("(c) Newtonian, nu = 1e-4 m2/s", ("physics.collisional_stress=false", "materials.{material}.kinematic_viscosity=1e-4")),
+    # beside the report's three: (a) with the consistent temperature closure (SPEC section 4)
+    ("(e) stress model, equilibrium temperature", ("physics.collisional_stress=true", "collisional_stress.concentration=0.4",
+                                                   "collisional_stress.temperature=equilibrium")),
 )
 FIGURES = (
     FigureSpec("martin-moyce-front", "dam-break front against Martin & Moyce (1952)",
@@ -64,7 +67,7 @@ FIGURES = (
     FigureSpec("fig-16", "numerical flume snapshots coloured by velocity", scenes=("numerical-flume-3d",),
                generator="_fig16", pending=ISSUE_4, times_s=(0.5, 1.0, 1.5, 2.0), variants=NUMERICAL_FLUME_VARIANTS,
                quick=("numerics.d0=0.01",)),
-    FigureSpec("fig-17", "velocity profiles of the three variants at x = 1.2 m, t = 2.0 s",
+    FigureSpec("fig-17", "velocity profiles of the three variants and (e) at x = 1.2 m, t = 2.0 s",
                scenes=("numerical-flume-3d",), generator="_fig17", pending=ISSUE_4, times_s=(2.0,),
                stations_m=(1.2,), variants=NUMERICAL_FLUME_VARIANTS, quick=("numerics.d0=0.01",)),
 )
