@@ -55,8 +55,8 @@ def run(name: str, overrides: list[str], window_s: float) -> dict:
     depth = block.max_m[-1] - block.min_m[-1]
     if scene.physics.collisional_stress and scene.collisional_stress.temperature.value == "equilibrium":
         k = bagnold_coefficient(scene.collisional_stress, scene.materials[block.material].density_kg_per_m3)
-        row.update(u_s_bagnold_m_per_s=round(bagnold_surface_velocity(depth, scene.gravity.slope_deg, k,
-                                                                               scene.gravity.magnitude_m_per_s2), 4))
+        u_bagnold = bagnold_surface_velocity(depth, scene.gravity.slope_deg, k, scene.gravity.magnitude_m_per_s2)
+        row.update(u_s_bagnold_m_per_s=round(u_bagnold, 4))
     if not scene.physics.collisional_stress:
         nu = next(iter(scene.materials.values())).kinematic_viscosity_m2_per_s
         ref = half_poiseuille(profile["z"].values, depth, scene.gravity.slope_deg, nu)

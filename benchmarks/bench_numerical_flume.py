@@ -1,6 +1,8 @@
 """numerical-flume-3d, the report's three variants (Fig-16/17; SPEC section 5): (a) the
 collisional stress model, (b) Newtonian with water viscosity, (c) Newtonian with
-nu = 1e-4 m^2/s. For each: the front at 0.5, 1.0 and 1.5 s, as the farthest fluid
+nu = 1e-4 m^2/s; and (e), (a) with the ``equilibrium`` temperature (SPEC section 4, the
+consistent closure beside the report's), with the uniform Bagnold flow of the inflow's
+discharge as its analytic reference. For each: the front at 0.5, 1.0 and 1.5 s, as the farthest fluid
 particle still in the flume (x <= 2 m) and as the bulk front (the end of the flow at least
 d0/2 deep, :func:`bulk_front`; the report's Fig-16 does not say which it shows), and the
 velocity profile at x = 1.2 m, t = 2.0 s on the
@@ -28,11 +30,14 @@ from solver.run import Probe, Simulation, SimulationUnstable
 from solver.scene import load_scene
 from workbench.gridding import station_profiles
 from workbench.output import NetcdfWriter
+from workbench.uniform_flow import bagnold_coefficient, bagnold_surface_velocity, bagnold_uniform_depth
 
 VARIANTS = {
     "a: stress model": [],
     "b: nu = 1e-6": ["physics.collisional_stress=false"],
     "c: nu = 1e-4": ["physics.collisional_stress=false", "materials.debris.kinematic_viscosity=1e-4"],
+    # the consistent variant of (a) (SPEC section 4): the temperature closed from the strain rate
+    "e: stress model, equilibrium T": ["collisional_stress.temperature=equilibrium"],
 }
 REPORT = {
     "a: stress model": "front ~0.7 m at 0.5 s, past 1.3 m at 1.0 s, near steady from 1.5 s; at x = 1.2 m, t = 2 s: "
@@ -41,6 +46,7 @@ REPORT = {
     "c: nu = 1e-4": "front and velocities at 0.5 s like (a) (~0.7 m) but above 1 m/s near the bed; at x = 1.2 m, "
                     "t = 2 s: surface ~2.5 m/s, in between (a) and (b), >= 1.5 m/s near the bed",
 }
+REPORT["e: stress model, equilibrium T"] = REPORT["a: stress model"]
 FRONT_TIMES = (0.5, 1.0, 1.5)
 FLUME_END_M = 2.0
 FLUME_WIDTH_M = 0.07
@@ -117,13 +123,28 @@ def run_variant(label: str, overrides: list[str], d0: float, folder: Path, progr
             profile_z_m=np.round(valid["z"].values, 4).tolist(),
             profile_u_m_per_s=np.round(valid.values, 3).tolist(),
         )
+    if scene.physics.collisional_stress and scene.collisional_stress.temperature.value == "equilibrium":
+        row.update(uniform_bagnold_flow(scene))
     return row
+
+
+def uniform_bagnold_flow(scene) -> dict:
+    """The uniform flow of the equilibrium closure that carries the inflow's discharge per
+    unit width (workbench/uniform_flow.py): what the flow tends to far down a long flume."""
+    inflow = scene.inflows[0]
+    discharge = inflow.discharge / FLUME_WIDTH_M
+    k = bagnold_coefficient(scene.collisional_stress, scene.materials[inflow.material].density_kg_per_m3)
+    slope, g = scene.gravity.slope_deg, scene.gravity.magnitude_m_per_s2
+    depth = bagnold_uniform_depth(discharge, slope, k, g)
+    return {"uniform_flow_depth_m": round(depth, 4),
+            "uniform_flow_surface_velocity_m_per_s": round(bagnold_surface_velocity(depth, slope, k, g), 3)}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--d0", type=float, default=0.01, help="particle spacing, m (shipped 0.005)")
-    parser.add_argument("--variants", default="abc", help="which of a, b, c to run")
+    parser.add_argument("--variants", default="abce", help="which of a, b, c (the report's) and e (a with the "
+                        "equilibrium temperature, the consistent closure) to run")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="extra scene override for every variant (repeatable), e.g. collisional_stress.alpha=0.08")
     parser.add_argument("--out", default=str(Path(__file__).parent / "results" / "numerical_flume.json"))
@@ -144,6 +165,9 @@ def main() -> None:
                   f"surface {r.get('surface_velocity_m_per_s')} m/s, near bed {r.get('near_bed_velocity_m_per_s')} m/s "
                   f"(z = {r.get('near_bed_height_m')} m), depth {r.get('flow_depth_m')} m; wall {r['wall_s']} s "
                   f"{r['error']}\n    report: {r['report']}", flush=True)
+            if "uniform_flow_depth_m" in r:
+                print(f"    uniform Bagnold flow of this discharge: surface {r['uniform_flow_surface_velocity_m_per_s']} m/s, "
+                      f"depth {r['uniform_flow_depth_m']} m", flush=True)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps({"d0_m": args.d0, "overrides": args.set, "runs": rows}, indent=1))
     print(f"saved {args.out}")
