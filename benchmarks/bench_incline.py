@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from solver.run import Simulation, SimulationUnstable
-from solver.scene import load_scene
+from solver.scene import Temperature, load_scene
 from workbench.uniform_flow import (ProfileProbe, bagnold_coefficient, bagnold_surface_velocity, fit_power_profile,
                                     half_poiseuille, shape_rms)
 
@@ -53,7 +53,7 @@ def run(name: str, overrides: list[str], window_s: float) -> dict:
                profile_u_m_per_s=np.round(profile["u"].values, 5).tolist())
     block = scene.fluid_blocks[0]
     depth = block.max_m[-1] - block.min_m[-1]
-    if scene.physics.collisional_stress and scene.collisional_stress.temperature.value == "equilibrium":
+    if scene.physics.collisional_stress and scene.collisional_stress.temperature is Temperature.EQUILIBRIUM:
         k = bagnold_coefficient(scene.collisional_stress, scene.materials[block.material].density_kg_per_m3)
         u_bagnold = bagnold_surface_velocity(depth, scene.gravity.slope_deg, k, scene.gravity.magnitude_m_per_s2)
         row.update(u_s_bagnold_m_per_s=round(u_bagnold, 4))

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from solver.run import Probe, Simulation, SimulationUnstable
-from solver.scene import load_scene
+from solver.scene import Temperature, load_scene
 from workbench.gridding import station_profiles
 from workbench.output import NetcdfWriter
 from workbench.uniform_flow import bagnold_coefficient, bagnold_surface_velocity, bagnold_uniform_depth
@@ -123,7 +123,7 @@ def run_variant(label: str, overrides: list[str], d0: float, folder: Path, progr
             profile_z_m=np.round(valid["z"].values, 4).tolist(),
             profile_u_m_per_s=np.round(valid.values, 3).tolist(),
         )
-    if scene.physics.collisional_stress and scene.collisional_stress.temperature.value == "equilibrium":
+    if scene.physics.collisional_stress and scene.collisional_stress.temperature is Temperature.EQUILIBRIUM:
         row.update(uniform_bagnold_flow(scene))
     return row
 
