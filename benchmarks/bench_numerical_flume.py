@@ -28,25 +28,23 @@ import numpy as np
 
 from solver.run import Probe, Simulation, SimulationUnstable
 from solver.scene import Temperature, load_scene
+from workbench.commands.figures import NUMERICAL_FLUME_VARIANTS
 from workbench.gridding import station_profiles
 from workbench.output import NetcdfWriter
 from workbench.uniform_flow import bagnold_coefficient, bagnold_surface_velocity, bagnold_uniform_depth
 
-VARIANTS = {
-    "a: stress model": [],
-    "b: nu = 1e-6": ["physics.collisional_stress=false"],
-    "c: nu = 1e-4": ["physics.collisional_stress=false", "materials.debris.kinematic_viscosity=1e-4"],
-    # the consistent variant of (a) (SPEC section 4): the temperature closed from the strain rate
-    "e: stress model, equilibrium T": ["collisional_stress.temperature=equilibrium"],
-}
+# One table of the variants with `workbench figures` (Fig-16/17), keyed here by each
+# label's letter: (a), (b), (c) the report's, (e) (a) with the equilibrium temperature.
+VARIANTS = {label[1]: (label, [o.replace("{material}", "debris") for o in overrides])
+            for label, overrides in NUMERICAL_FLUME_VARIANTS}
 REPORT = {
-    "a: stress model": "front ~0.7 m at 0.5 s, past 1.3 m at 1.0 s, near steady from 1.5 s; at x = 1.2 m, t = 2 s: "
-                       "surface ~2.5 m/s, near-bed close to 0 with a steep gradient",
-    "b: nu = 1e-6": "front already at 1.0 m at 0.5 s, steady from 1.0 s; flat profile, >= 2.5 m/s near the bed",
-    "c: nu = 1e-4": "front and velocities at 0.5 s like (a) (~0.7 m) but above 1 m/s near the bed; at x = 1.2 m, "
-                    "t = 2 s: surface ~2.5 m/s, in between (a) and (b), >= 1.5 m/s near the bed",
+    "a": "front ~0.7 m at 0.5 s, past 1.3 m at 1.0 s, near steady from 1.5 s; at x = 1.2 m, t = 2 s: "
+         "surface ~2.5 m/s, near-bed close to 0 with a steep gradient",
+    "b": "front already at 1.0 m at 0.5 s, steady from 1.0 s; flat profile, >= 2.5 m/s near the bed",
+    "c": "front and velocities at 0.5 s like (a) (~0.7 m) but above 1 m/s near the bed; at x = 1.2 m, "
+         "t = 2 s: surface ~2.5 m/s, in between (a) and (b), >= 1.5 m/s near the bed",
 }
-REPORT["e: stress model, equilibrium T"] = REPORT["a: stress model"]
+REPORT["e"] = REPORT["a"]
 FRONT_TIMES = (0.5, 1.0, 1.5)
 FLUME_END_M = 2.0
 FLUME_WIDTH_M = 0.07
@@ -94,9 +92,9 @@ class Fronts(Probe):
         return self.rows[k][column] if abs(times[k] - t) < 1e-6 else float("nan")
 
 
-def run_variant(label: str, overrides: list[str], d0: float, folder: Path, progress: bool = False) -> dict:
+def run_variant(letter: str, overrides: list[str], d0: float, folder: Path, progress: bool = False) -> dict:
     scene = load_scene("numerical-flume-3d", [f"numerics.d0={d0}", "outputs.interval=0.05"] + overrides)
-    path = folder / f"flume_{label[0]}.nc"
+    path = folder / f"flume_{letter}.nc"
     fronts = Fronts(d0, progress)
     sim = Simulation(scene, writers=[fronts, NetcdfWriter(path)])
     wall = time.perf_counter()
@@ -106,9 +104,9 @@ def run_variant(label: str, overrides: list[str], d0: float, folder: Path, progr
     except SimulationUnstable as exc:
         error = str(exc)
     wall = time.perf_counter() - wall
-    row = {"variant": label, "overrides": overrides, "d0_m": d0, "wall_s": round(wall, 1), "steps": sim.steps,
+    row = {"variant": VARIANTS[letter][0], "overrides": overrides, "d0_m": d0, "wall_s": round(wall, 1), "steps": sim.steps,
            "max_particles": int(sim.state.n_active), "removed": int(sim.state.removed_total), "error": error,
-           "report": REPORT[label]}
+           "report": REPORT[letter]}
     row.update({f"front_m_at_{t}s": round(fronts.at(t), 3) for t in FRONT_TIMES})
     row.update({f"bulk_front_m_at_{t}s": round(fronts.at(t, 2), 3) for t in FRONT_TIMES})
     if not error:
@@ -132,7 +130,7 @@ def uniform_bagnold_flow(scene) -> dict:
     """The uniform flow of the equilibrium closure that carries the inflow's discharge per
     unit width (workbench/uniform_flow.py): what the flow tends to far down a long flume."""
     inflow = scene.inflows[0]
-    discharge = inflow.discharge / FLUME_WIDTH_M
+    discharge = inflow.discharge / (inflow.max_m[1] - inflow.min_m[1])
     k = bagnold_coefficient(scene.collisional_stress, scene.materials[inflow.material].density_kg_per_m3)
     slope, g = scene.gravity.slope_deg, scene.gravity.magnitude_m_per_s2
     depth = bagnold_uniform_depth(discharge, slope, k, g)
@@ -155,12 +153,12 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(args.keep) if args.keep else Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
-        for label, overrides in VARIANTS.items():
-            if label[0] not in args.variants:
+        for letter, (label, overrides) in VARIANTS.items():
+            if letter not in args.variants:
                 continue
-            rows.append(run_variant(label, overrides + args.set, args.d0, folder, args.progress))
+            rows.append(run_variant(letter, overrides + args.set, args.d0, folder, args.progress))
             r = rows[-1]
-            print(f"{label:16s} fronts {[r.get(f'front_m_at_{t}s') for t in FRONT_TIMES]} m "
+            print(f"{label} fronts {[r.get(f'front_m_at_{t}s') for t in FRONT_TIMES]} m "
                   f"(bulk {[r.get(f'bulk_front_m_at_{t}s') for t in FRONT_TIMES]} m); at x = 1.2 m, t = 2 s: "
                   f"surface {r.get('surface_velocity_m_per_s')} m/s, near bed {r.get('near_bed_velocity_m_per_s')} m/s "
                   f"(z = {r.get('near_bed_height_m')} m), depth {r.get('flow_depth_m')} m; wall {r['wall_s']} s "
