@@ -15,7 +15,8 @@ AVI. Timed, each as frames per second over all flow frames:
 
 The accuracy figures of the acceptance list are computed alongside (synthetic footage
 at 640x360 and 1920x1080, calibration check points at 1920 px, velocities, the two
-reference datasets). Numba compile time is excluded (a warm-up frame runs first).
+real-image datasets of ``datasets/images/``). Numba compile time is excluded (a warm-up
+frame runs first).
 
     NUMBA_NUM_THREADS=2 python benchmarks/bench_image_analysis.py [--frames N]
 
@@ -40,6 +41,7 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from datasets.reference import image_dataset  # noqa: E402
 from image_analysis import calibration as calib  # noqa: E402
 from image_analysis.calibration import Calibration  # noqa: E402
 from image_analysis.extraction import (BackgroundModel, FrameQuality,  # noqa: E402
@@ -52,8 +54,6 @@ from image_analysis.synthetic import (Artefacts, SurgeRenderer, SurgeScene,  # n
                                       render_target, truth_for, velocity_profile,
                                       write_footage)
 from image_analysis.velocity import dense_flow, erode, sample  # noqa: E402
-
-REFERENCE = ROOT.parent / "shared" / "reference-data"
 
 
 def hd_scene(n_frames: int) -> SurgeScene:
@@ -125,9 +125,7 @@ def velocity_check() -> dict:
 
 def reference_checks() -> dict:
     out: dict = {}
-    if not REFERENCE.is_dir():
-        return {"skipped": f"{REFERENCE} absent"}
-    d = REFERENCE / "openlif-still-water"
+    d = image_dataset("openlif-still-water")
     for model in ("none", "openlif"):
         k = dist = None
         if model == "openlif":
@@ -152,7 +150,7 @@ def reference_checks() -> dict:
             "reprojection_rms_mm": cal.reprojection_rms_mm, "images": res}
     import scipy.io
 
-    b = REFERENCE / "beadtracking-steep-flume"
+    b = image_dataset("beadtracking-steep-flume")
     truth = scipy.io.loadmat(b / "trackdatatruth.mat")["trackData"][0]
     src = FrameSource(b / "BaumerBim10MegaAmont0507Image*.tif", fps=130.0)
     errs, prev, lines = [], None, []

@@ -1,5 +1,7 @@
-"""Loaders of the reference data the project ships (``datasets/reference/``), each with
-its origin. CSV files carry their origin in ``#`` header lines."""
+"""Loaders of the reference data the project ships, each with its origin: the curves of
+``datasets/reference/`` (CSV files carry their origin in ``#`` header lines) and the
+real laboratory image datasets of ``datasets/images/`` (origins and licences in
+``datasets/images/README.md``)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -8,6 +10,18 @@ from pathlib import Path
 import numpy as np
 
 REFERENCE_DIR = Path(__file__).resolve().parent / "reference"
+IMAGE_DIR = Path(__file__).resolve().parent / "images"
+
+
+def image_dataset(name: str) -> Path:
+    """The folder of the real-image dataset ``name`` (``"openlif-still-water"``,
+    ``"beadtracking-steep-flume"``); FileNotFoundError, naming the folder, if it is
+    missing."""
+    path = IMAGE_DIR / name
+    if not path.is_dir():
+        raise FileNotFoundError(f"image dataset datasets/images/{name} is missing (no folder {str(path)!r}); "
+                                "it ships with the project, see datasets/images/README.md")
+    return path
 
 
 @dataclass(frozen=True)

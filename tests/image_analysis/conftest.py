@@ -1,14 +1,17 @@
-"""Shared fixtures of the image-analysis tests: the reference-data folder, the
-acceptance thresholds (``acceptance.toml``) and the float-comparison helper."""
+"""Shared fixtures of the image-analysis tests: the real-image datasets shipped in
+``datasets/images/`` (:func:`datasets.reference.image_dataset`), the acceptance
+thresholds (``acceptance.toml``) and the float-comparison helper."""
 from __future__ import annotations
 
 import tomllib
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import pytest
 
-REFERENCE = Path(__file__).resolve().parents[2].parent / "shared" / "reference-data"
+from datasets.reference import image_dataset
+
 ACCEPTANCE = tomllib.loads((Path(__file__).parent / "acceptance.toml").read_text())
 
 
@@ -28,10 +31,18 @@ def acceptance() -> dict:
 
 
 @pytest.fixture(scope="session")
-def reference() -> Path:
-    if not REFERENCE.is_dir():
-        pytest.skip(f"reference data folder {REFERENCE} is absent (CI has it)")
-    return REFERENCE
+def image_data() -> Callable[[str], Path]:
+    """``image_data(name)``: the folder of a shipped real-image dataset; the test fails
+    (never skips) if it is missing, since the data is part of the project."""
+
+    def folder(name: str) -> Path:
+        try:
+            return image_dataset(name)
+        except FileNotFoundError as missing:
+            message = str(missing)
+        pytest.fail(message, pytrace=False)
+
+    return folder
 
 
 @pytest.fixture(scope="session")

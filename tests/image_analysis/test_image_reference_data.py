@@ -1,4 +1,4 @@
-"""Validation on real laboratory images (``shared/reference-data``): the OpenLIF
+"""Validation on real laboratory images (``datasets/images/``): the OpenLIF
 still-water example (chessboard calibration, flat surface) and the BeadTracking steep
 flume (velocities against ground-truth bead tracks, the water line)."""
 from __future__ import annotations
@@ -25,8 +25,8 @@ def line_residual_px(cal, rows):
 
 
 @pytest.mark.parametrize("camera_model", ["none", "openlif"])
-def test_openlif_still_water_is_a_straight_line(reference, acceptance, camera_model):
-    d = reference / "openlif-still-water"
+def test_openlif_still_water_is_a_straight_line(image_data, acceptance, camera_model):
+    d = image_data("openlif-still-water")
     k = dist = None
     if camera_model == "openlif":
         k = np.loadtxt(d / "matrx.csv", delimiter=",")
@@ -47,10 +47,10 @@ def test_openlif_still_water_is_a_straight_line(reference, acceptance, camera_mo
 
 
 @pytest.fixture(scope="module")
-def beads(reference):
+def beads(image_data):
     import scipy.io
 
-    d = reference / "beadtracking-steep-flume"
+    d = image_data("beadtracking-steep-flume")
     truth = scipy.io.loadmat(d / "trackdatatruth.mat")["trackData"][0]
     src = FrameSource(d / "BaumerBim10MegaAmont0507Image*.tif", fps=130.0)
     return src, truth
