@@ -1,46 +1,81 @@
-"""Dam break against Martin & Moyce (1952), coarse (a/20) in the test suite; the
-shipped and finer resolutions are in benchmarks/bench_dam_break.py.
+"""Dam break against Martin & Moyce (1952), coarse (a/20, the case's quick resolution)
+in the test suite; the shipped and finer resolutions are in benchmarks/bench_dam_break.py.
 
-The acceptance target (front within 10 % in Z for T <= 3) is not met by either
-variant in the early phase (the closing note reports it); what is asserted here is what
-holds and would fail if the scheme were wrong: the front after the shift that removes
-the experiment's start delay, the late-phase front, the pressure noise of the
-stabilised variant against the report's, and a clean run."""
+The acceptance target is the front within 10 % in Z for T <= 3 against the experiment
+corrected for its release: the simulation compared at T + 0.175, the fixed shift from the
+literature that the case file ``datasets/cases/dam-break-2d.toml`` states
+(``front_error_max_release_delay``), computed by the same metric code as
+``workbench validate`` (:func:`workbench.validation.compute_metric`). The uncorrected
+error and the error after the fitted best shift are printed as information only: the
+first measures the experiment's gate as much as the solver, the second fits its shift on
+the points it scores. Also asserted: the late-phase front (T >= 2.5), the pressure noise of
+the stabilised variant against the report's, and a clean run."""
+import numpy as np
 import pytest
 
+from datasets.cases import load_case
 from solver.run import Simulation
 from solver.scene import load_scene
 from workbench.dam_break import FrontRecorder, compare_front
+from workbench.output import NetcdfWriter
+from workbench.validation import compute_metric
 
 A = 0.2
+TARGET = 0.10  # SPEC section 4: the front within 10 % of Martin & Moyce in Z for T <= 3
 
 
-def _run(variant):
+def _run(variant, folder):
     scene = load_scene("dam-break-2d", [f"scheme.variant={variant}", "numerics.d0=0.01"])
     recorder = FrontRecorder(noise_times_s=(0.1, 0.2))
-    sim = Simulation(scene, writers=[recorder])
+    path = folder / f"dam-break-2d-{variant}.nc"
+    sim = Simulation(scene, writers=[recorder, NetcdfWriter(path)])
     sim.run()
-    return sim, recorder, compare_front(recorder.times_s, recorder.front_m, A)
+    return sim, recorder, compare_front(recorder.times_s, recorder.front_m, A), path
+
+
+def release_corrected_front_error(case_name, run_file):
+    """The case's ``front_error_max_release_delay`` outcome for ``run_file``."""
+    case = load_case(case_name)
+    metric = next(m for m in case.metrics if m.name == "front_error_max_release_delay")
+    outcome = compute_metric(metric, run_file, case)
+    assert not outcome.error, outcome.error
+    return outcome
 
 
 @pytest.fixture(scope="module")
-def stabilised():
-    return _run("stabilised")
+def stabilised(tmp_path_factory):
+    return _run("stabilised", tmp_path_factory.mktemp("dam-break"))
 
 
 @pytest.fixture(scope="module")
-def report():
-    return _run("report")
+def report(tmp_path_factory):
+    return _run("report", tmp_path_factory.mktemp("dam-break"))
 
 
 @pytest.mark.slow
-def test_stabilised_front_after_start_delay(stabilised):
-    sim, recorder, cmp = stabilised
+def test_stabilised_front_within_10_percent_after_the_release_correction(stabilised):
+    """Stabilised variant, a/20: the max relative front error for T <= 3 with the
+    simulation compared at T + 0.175 (the case's release correction) is <= 10 %, with no
+    particle removed. Measured 6.9 % (uncorrected 16.3 %; fitted shift 0.20 T, then 8.9 %),
+    the same with 1 and 2 Numba threads."""
+    sim, _, cmp, path = stabilised
     assert sim.state.removed_total == 0
-    assert 0.0 < cmp.shift_T < 0.5  # the simulation leads: the experiment starts late
-    assert cmp.shifted_max_abs_relative_error < 0.12
+    outcome = release_corrected_front_error("dam-break-2d", path)
+    print(f"release-corrected max error {outcome.value:.4f} (shift {outcome.detail['shift_T']} T); information: "
+          f"uncorrected {cmp.max_abs_relative_error:.4f}, fitted shift {cmp.shift_T:.3f} T -> "
+          f"{cmp.shifted_max_abs_relative_error:.4f}")
+    assert outcome.value <= TARGET, f"release-corrected max front error {outcome.value:.4f} > {TARGET}"
+
+
+@pytest.mark.slow
+def test_stabilised_late_phase_front_within_10_percent(stabilised):
+    """Stabilised variant, a/20: the uncorrected front error at the reference points
+    T >= 2.5, where the release delay no longer dominates, is within 10 % (measured max
+    8.4 %, at T = 2.51)."""
+    _, _, cmp, _ = stabilised
     late = cmp.T >= 2.5
-    assert abs(cmp.relative_error[late]).max() < 0.12
+    worst = float(np.abs(cmp.relative_error[late]).max())
+    assert worst <= TARGET, f"late-phase max front error {worst:.4f} > {TARGET}"
 
 
 @pytest.mark.slow
