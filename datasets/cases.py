@@ -45,6 +45,41 @@ class ReferenceKind(enum.Enum):
     SYNTHETIC = "synthetic"  # a twin experiment: data derived from synthetic footage of a run (file given)
 
 
+class Evidence(enum.Enum):
+    """What a threshold rests on; summaries count each class apart."""
+
+    EXPERIMENT = "experiment"  # measured data of an independent experiment
+    ANALYTIC = "analytic"  # an exact solution or an exact property of it (a bound, a symmetry)
+    REPORT = "report"  # a statement read off the seed report
+    SELF_CONSISTENCY = "self-consistency"  # the code against its own output (a twin experiment)
+    CALIBRATION = "calibration"  # a threshold used to choose a parameter value of the case
+
+    @property
+    def independent(self) -> bool:
+        """True for the references that the code and the report did not produce."""
+        return self in (Evidence.EXPERIMENT, Evidence.ANALYTIC)
+
+
+class Verdict(enum.Enum):
+    """The verdict of one thresholded metric, and of a case (its worst metric)."""
+
+    PASS = "PASS"  # the threshold is met
+    FAIL = "FAIL"  # missed, or a known miss worse than its record, or a run that failed
+    XFAIL = "XFAIL"  # a known miss not worse than its record beyond the stated tolerance
+    XPASS = "XPASS"  # a known miss that is now met: the case file must be updated
+    ERROR = "ERROR"  # the metric could not be computed
+    INFO = "INFO"  # a metric without a threshold
+
+    @property
+    def blocks(self) -> bool:
+        """True for the verdicts that make ``workbench validate`` exit 1 (XFAIL only with --strict)."""
+        return self in (Verdict.FAIL, Verdict.XPASS, Verdict.ERROR)
+
+
+#: a case's verdict is the first of these that one of its metrics has
+CASE_VERDICT_ORDER = (Verdict.ERROR, Verdict.FAIL, Verdict.XPASS, Verdict.XFAIL, Verdict.PASS)
+
+
 class MetricKind(enum.Enum):
     """Metrics a case can ask for; implemented in ``workbench.validation``."""
 
@@ -57,6 +92,7 @@ class MetricKind(enum.Enum):
     FRONT_ARRIVAL_TIME = "front_arrival_time"  # first time the front of a particle set reaches a station
     LAYER_MIXING = "layer_mixing"  # fraction of solid particles above the lowest liquid one of their column
     FRONT_CURVE_ERROR = "front_curve_error"  # flume front x(t) against a reference front curve, m
+    FLOW_HEIGHT = "flow_height"  # height of the highest flow particle above z = 0 at a time, m
     FRONT_POSITION = "front_position"  # the front x of a particle set at a time, m
     STATION_PROFILE = "station_profile"  # surface / near-bed velocity or flow depth of the d0-grid profile
     BED_REMAINING = "bed_remaining"  # movable-bed thickness left at a time over a reach, fraction of the initial
@@ -151,6 +187,9 @@ METRIC_PARAMETERS: dict[MetricKind, dict[str, tuple[Any, Any, str]]] = {
     MetricKind.LAYER_MIXING: {
         "time_s": (float, _REQUIRED, "the snapshot time (s)"),
     },
+    MetricKind.FLOW_HEIGHT: {
+        "time_s": (float, _REQUIRED, "the snapshot time (s)"),
+    },
     MetricKind.FRONT_POSITION: {
         "time_s": (float, _REQUIRED, "the snapshot time (s)"),
         "front": (FrontDefinition, FrontDefinition.BULK, "robust, farthest or bulk (deeper than d0/2)"),
@@ -224,15 +263,46 @@ class Metric:
 
 
 @dataclass(frozen=True)
+class MissRecord:
+    """The measured value of a known miss at one resolution."""
+
+    value: float
+    date: str  # ISO date of the measurement
+    how: str = ""  # the command or run it was measured with, when not `workbench validate`
+
+
+@dataclass(frozen=True)
+class KnownMiss:
+    """A threshold the code is known to miss, recorded as a regression baseline.
+
+    ``records`` holds the measured value per resolution; at a resolution without a record
+    the threshold is judged as if it had no known miss. ``tolerance`` (in the metric's
+    units) is how much further from the threshold than the record a value may lie and
+    still count as the same miss.
+    """
+
+    note: str
+    tolerance: float
+    records: Mapping[Resolution, MissRecord]
+
+
+@dataclass(frozen=True)
+class Judgement:
+    verdict: Verdict
+    note: str = ""
+
+
+@dataclass(frozen=True)
 class Threshold:
     """``value <= max`` and/or ``value >= min`` for the metric of the same name."""
 
     metric: str
     rationale: str
+    evidence: Evidence
     max: float | None = None
     min: float | None = None
     source: str = ""
-    known_miss: str = ""  # measured miss, stated; the verdict is still FAIL
+    known_miss: KnownMiss | None = None
 
     def passes(self, value: float) -> bool:
         if value is None or not math.isfinite(value):
@@ -243,6 +313,35 @@ class Threshold:
             return False
         return True
 
+    def shortfall(self, value: float) -> float:
+        """How far ``value`` lies outside the allowed range (0 inside it), in the metric's units."""
+        if value is None or not math.isfinite(value):
+            return math.inf
+        over = value - self.max if self.max is not None else 0.0
+        under = self.min - value if self.min is not None else 0.0
+        return max(over, under, 0.0)
+
+    def record(self, resolution: Resolution) -> MissRecord | None:
+        """The recorded known miss at ``resolution``, if there is one."""
+        return None if self.known_miss is None else self.known_miss.records.get(resolution)
+
+    def judge(self, value: float | None, resolution: Resolution) -> Judgement:
+        """PASS / FAIL, or XFAIL / XPASS for a known miss recorded at ``resolution``."""
+        record = self.record(resolution)
+        if self.passes(value):
+            if record is None:
+                return Judgement(Verdict.PASS)
+            return Judgement(Verdict.XPASS, f"known miss now met (recorded {record.value:.4g} on {record.date}): "
+                                            "update the case file")
+        if record is None:
+            return Judgement(Verdict.FAIL)
+        tolerance = self.known_miss.tolerance
+        if self.shortfall(value) <= self.shortfall(record.value) + tolerance:
+            return Judgement(Verdict.XFAIL, f"known miss, recorded {record.value:.4g} on {record.date} "
+                                            f"(tolerance {tolerance:g}): {self.known_miss.note}")
+        return Judgement(Verdict.FAIL, f"known miss made worse: recorded {record.value:.4g} on {record.date}, "
+                                       f"tolerance {tolerance:g}")
+
     def describe(self) -> str:
         parts = []
         if self.min is not None:
@@ -250,6 +349,17 @@ class Threshold:
         if self.max is not None:
             parts.append(f"<= {self.max:g}")
         return " and ".join(parts)
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """A parameter of the case chosen on some of its thresholds; others are held out."""
+
+    parameter: str  # the scene option, e.g. "collisional_stress.alpha"
+    value: float
+    calibrated_on: tuple[str, ...]  # metrics whose thresholds chose the value (evidence 'calibration')
+    held_out: tuple[str, ...]  # thresholds not used to choose it, the check of the calibration
+    how: str
 
 
 @dataclass(frozen=True)
@@ -263,6 +373,8 @@ class Case:
     thresholds: Mapping[str, Threshold]
     figures: tuple[FigureKind, ...] = ()
     expected_runtime: str = ""
+    calibrations: tuple[Calibration, ...] = ()
+    ci: bool = False  # part of the CI validation layer: validated at quick resolution by the test suite
     path: Path | None = None
     source_toml: str = ""
 
@@ -289,6 +401,9 @@ class _Table:
         self.used.add(name)
         if name not in self.data:
             if default is _REQUIRED:
+                if isinstance(kind, type) and issubclass(kind, enum.Enum):
+                    raise CaseError(f"{self.where}: '{self.key(name)}' is missing; allowed: "
+                                    f"{', '.join(repr(m.value) for m in kind)}")
                 raise CaseError(f"{self.where}: '{self.key(name)}' is missing (a {kind.__name__} is needed)")
             return default
         value = self.data[name]
@@ -331,6 +446,7 @@ def _parse(raw: Mapping[str, Any], where: str, base: Path | None) -> Case:
     title = c.get("title", str, name)
     description = c.get("description", str, "")
     runtime = c.get("expected_runtime", str, "")
+    ci = c.get("ci", bool, False)
     figures = []
     for value in c.get("figures", list, []):
         allowed = [f.value for f in FigureKind]
@@ -420,7 +536,9 @@ def _parse(raw: Mapping[str, Any], where: str, base: Path | None) -> Case:
         hi = t.get("max", float, None)
         lo = t.get("min", float, None)
         rationale = t.get("rationale", str)
-        source, known_miss = t.get("source", str, ""), t.get("known_miss", str, "")
+        evidence = t.get("evidence", Evidence)
+        source = t.get("source", str, "")
+        miss_raw = t.get("known_miss", dict, None)
         t.finish()
         if hi is None and lo is None:
             raise CaseError(f"{where}: 'thresholds.{metric_name}' needs 'max' and/or 'min'")
@@ -428,12 +546,89 @@ def _parse(raw: Mapping[str, Any], where: str, base: Path | None) -> Case:
             raise CaseError(f"{where}: 'thresholds.{metric_name}': min = {lo!r} > max = {hi!r}")
         if not rationale.strip():
             raise CaseError(f"{where}: 'thresholds.{metric_name}.rationale' is empty; say why this value")
-        thresholds[metric_name] = Threshold(metric_name, rationale, hi, lo, source, known_miss)
+        threshold = Threshold(metric_name, rationale, evidence, hi, lo, source)
+        if miss_raw is not None:
+            threshold = Threshold(metric_name, rationale, evidence, hi, lo, source,
+                                  _known_miss(miss_raw, threshold, f"thresholds.{metric_name}.known_miss", where))
+        thresholds[metric_name] = threshold
     if not thresholds:
         raise CaseError(f"{where}: 'thresholds' is empty; a case needs at least one [thresholds.METRIC] table")
+    calibrations = tuple(_calibration(item, f"calibrations[{i}]", where, thresholds)
+                         for i, item in enumerate(top.get("calibrations", list, [])))
+    for metric_name, threshold in thresholds.items():
+        if threshold.evidence is Evidence.CALIBRATION and not any(metric_name in c.calibrated_on
+                                                                  for c in calibrations):
+            raise CaseError(f"{where}: 'thresholds.{metric_name}.evidence' = 'calibration' but no "
+                            "[[calibrations]] table names it in 'calibrated_on'")
     top.finish()
     return Case(name, title, description, tuple(runs), reference, tuple(metrics), thresholds,
-                tuple(figures), runtime)
+                tuple(figures), runtime, calibrations, ci)
+
+
+def _known_miss(raw: Any, threshold: Threshold, path: str, where: str) -> KnownMiss:
+    """``[thresholds.M.known_miss]``: note, tolerance and one ``{value, date}`` per resolution."""
+    t = _Table(raw, path, where)
+    note = t.get("note", str)
+    tolerance = t.get("tolerance", float)
+    if tolerance < 0:
+        raise CaseError(f"{where}: '{t.key('tolerance')}' = {tolerance!r} must be >= 0 (in the metric's units)")
+    records: dict[Resolution, MissRecord] = {}
+    for resolution in Resolution:
+        item = t.get(resolution.value, dict, None)
+        if item is None:
+            continue
+        r = _Table(item, t.key(resolution.value), where)
+        value, date, how = r.get("value", float), r.get("date", str), r.get("how", str, "")
+        r.finish()
+        if not _is_iso_date(date):
+            raise CaseError(f"{where}: '{r.key('date')}' = {date!r} must be an ISO date such as \"2026-12-18\"")
+        if threshold.passes(value):
+            raise CaseError(f"{where}: '{r.key('value')}' = {value!r} meets {threshold.describe()}: a met "
+                            "threshold is no known miss; remove the record")
+        records[resolution] = MissRecord(value, date, how)
+    t.finish()
+    if not records:
+        raise CaseError(f"{where}: '{path}' records no value; give at least one of "
+                        f"{', '.join(r.value for r in Resolution)} = {{ value = ..., date = \"YYYY-MM-DD\" }}")
+    return KnownMiss(note, tolerance, records)
+
+
+def _is_iso_date(text: str) -> bool:
+    import datetime
+
+    try:
+        datetime.date.fromisoformat(text)
+    except ValueError:
+        return False
+    return len(text) == 10
+
+
+def _calibration(raw: Any, path: str, where: str, thresholds: Mapping[str, Threshold]) -> Calibration:
+    """``[[calibrations]]``: the parameter, its value, the thresholds that chose it and those held out."""
+    t = _Table(raw, path, where)
+    parameter = t.get("parameter", str)
+    value = t.get("value", float)
+    on, held = t.strings("calibrated_on"), t.strings("held_out")
+    how = t.get("how", str)
+    t.finish()
+    for key, names in (("calibrated_on", on), ("held_out", held)):
+        if not names:
+            raise CaseError(f"{where}: '{t.key(key)}' is empty; name the thresholds "
+                            + ("that chose the value" if key == "calibrated_on" else
+                               "not used to choose it (another time, concentration or quantity)"))
+        for metric_name in names:
+            if metric_name not in thresholds:
+                raise CaseError(f"{where}: '{t.key(key)}' has {metric_name!r}, which has no threshold; "
+                                f"thresholds: {', '.join(thresholds)}")
+    for metric_name in on:
+        if thresholds[metric_name].evidence is not Evidence.CALIBRATION:
+            raise CaseError(f"{where}: '{t.key('calibrated_on')}' has {metric_name!r}: its threshold's evidence "
+                            f"must be 'calibration', not {thresholds[metric_name].evidence.value!r}")
+    for metric_name in held:
+        if metric_name in on or thresholds[metric_name].evidence is Evidence.CALIBRATION:
+            raise CaseError(f"{where}: '{t.key('held_out')}' has {metric_name!r}, which chose the value: a "
+                            "held-out threshold is one the calibration did not use")
+    return Calibration(parameter, value, on, held, how)
 
 
 def loads_case(text: str, where: str = "case", base: Path | None = None) -> Case:

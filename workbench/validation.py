@@ -58,9 +58,12 @@ import numpy as np
 import xarray as xr
 
 from datasets.cases import (
+    CASE_VERDICT_ORDER,
     Case,
+    Evidence,
     FigureKind,
     FrontDefinition,
+    Judgement,
     Metric,
     MetricKind,
     ProfileQuantity,
@@ -69,6 +72,7 @@ from datasets.cases import (
     Statistic,
     Threshold,
     TimeShift,
+    Verdict,
 )
 
 REPO = Path(__file__).resolve().parent.parent
@@ -159,14 +163,25 @@ class MetricOutcome:
     threshold: Threshold | None
     error: str = ""
     detail: dict[str, Any] = field(default_factory=dict)
+    resolution: Resolution = Resolution.DEFAULT  # the resolution whose known-miss record applies
+
+    @property
+    def judgement(self) -> Judgement:
+        if self.error:
+            return Judgement(Verdict.ERROR, self.error)
+        if self.threshold is None:
+            return Judgement(Verdict.INFO)
+        return self.threshold.judge(self.value, self.resolution)
 
     @property
     def verdict(self) -> str:
-        if self.error:
-            return "ERROR"
-        if self.threshold is None:
-            return "INFO"
-        return "PASS" if self.threshold.passes(self.value) else "FAIL"
+        return self.judgement.verdict.value
+
+    @property
+    def recorded(self) -> float | None:
+        """The known miss's recorded value at this resolution, if any."""
+        record = self.threshold.record(self.resolution) if self.threshold else None
+        return None if record is None else record.value
 
 
 @dataclass
@@ -183,10 +198,16 @@ class CaseResult:
 
     @property
     def verdict(self) -> str:
-        verdicts = [m.verdict for m in self.metrics]
-        if any(v in ("FAIL", "ERROR") for v in verdicts) or not all(r.ok for r in self.runs):
-            return "FAIL"
-        return "PASS"
+        """The worst metric verdict (ERROR, FAIL, XPASS, XFAIL, PASS); FAIL when a run failed."""
+        if not all(r.ok for r in self.runs):
+            return Verdict.FAIL.value
+        present = {m.judgement.verdict for m in self.metrics}
+        return next((v.value for v in CASE_VERDICT_ORDER if v in present), Verdict.PASS.value)
+
+    def blocks(self, strict: bool = False) -> bool:
+        """True when this result makes ``workbench validate`` exit 1."""
+        verdict = Verdict(self.verdict)
+        return verdict.blocks or (strict and verdict is Verdict.XFAIL)
 
 
 # ----------------------------------------------------------------------------- running
@@ -478,6 +499,16 @@ def _corner_gap(metric: Metric, run: xr.Dataset, case: Case):
     return float(dist.max() / d0), {"corner_distance_over_d0": dist / d0, "time_s": t}
 
 
+def _flow_height(metric: Metric, run: xr.Dataset, case: Case):
+    """Top of the highest flow particle (its centre plus d0/2) above z = 0, m."""
+    k, t = _snapshot_near(run, metric.parameters["time_s"])
+    pos = _flow_positions(run, k)
+    if not pos.shape[0]:
+        raise ValueError(f"metric {metric.name!r}: no flow particle at t = {t:g} s")
+    d0 = float(run.attrs["d0"])
+    return float(pos[:, -1].max() + 0.5 * d0), {"time_s": t, "d0_m": d0}
+
+
 def _arrival(metric: Metric, run: xr.Dataset, case: Case):
     from workbench.metrics import arrival_times
     from workbench.particles import front_position
@@ -623,21 +654,25 @@ METRIC_FUNCTIONS = {
     MetricKind.FRONT_SYMMETRY: _symmetry,
     MetricKind.WALL_GAP: _wall_gap,
     MetricKind.CORNER_GAP: _corner_gap,
+    MetricKind.FLOW_HEIGHT: _flow_height,
 }
 
 
-def compute_metric(metric: Metric, run_file: Path | None, case: Case) -> MetricOutcome:
+def compute_metric(metric: Metric, run_file: Path | None, case: Case,
+                   resolution: Resolution = Resolution.DEFAULT) -> MetricOutcome:
+    """The metric's value on ``run_file``, judged with the known-miss record of ``resolution``."""
     from workbench.particles import open_run
 
     threshold = case.thresholds.get(metric.name)
     if run_file is None:
-        return MetricOutcome(metric, None, threshold, error=f"run {metric.run!r} wrote no snapshot")
+        return MetricOutcome(metric, None, threshold, error=f"run {metric.run!r} wrote no snapshot",
+                             resolution=resolution)
     try:
         with open_run(run_file) as run:
             value, detail = METRIC_FUNCTIONS[metric.kind](metric, run, case)
     except ValueError as exc:
-        return MetricOutcome(metric, None, threshold, error=str(exc))
-    return MetricOutcome(metric, float(value), threshold, detail=detail)
+        return MetricOutcome(metric, None, threshold, error=str(exc), resolution=resolution)
+    return MetricOutcome(metric, float(value), threshold, detail=detail, resolution=resolution)
 
 
 # ----------------------------------------------------------------------------- a case
@@ -658,7 +693,7 @@ def validate_case(case: Case, resolution: Resolution, cache_dir: Path, rerun: bo
             if run.name in supplied else obtain_run(case.name, run, resolution, cache_dir, rerun, extra_overrides)
             for run in case.runs]
     by_name = {r.run.name: r for r in runs}
-    metrics = [compute_metric(m, by_name[m.run].path, case) for m in case.metrics]
+    metrics = [compute_metric(m, by_name[m.run].path, case, resolution) for m in case.metrics]
     result = CaseResult(case, resolution, runs, metrics, code_version(), started)
     if figures:
         draw_case_figures(result)
@@ -811,39 +846,86 @@ def flume_figure(kind: FigureKind, files: dict, times_s=None, station_m: float =
 
 
 # ----------------------------------------------------------------------------- table
-def result_rows(result: CaseResult) -> list[tuple[str, str, str, str, str]]:
-    """(metric, value, threshold, verdict, note) rows of a case."""
+ROW_COLUMNS = ("metric", "value", "threshold", "evidence", "recorded", "verdict", "note")
+
+
+def _value_text(value: float | None, units: str) -> str:
+    if value is None:
+        return "-"
+    return f"{value:.4g}" + ("" if units in ("1", "") else f" {units}")
+
+
+def result_rows(result: CaseResult) -> list[tuple[str, ...]]:
+    """One row per failed run and per metric, in the order of :data:`ROW_COLUMNS`."""
     rows = []
     for r in result.runs:
         if not r.ok:
-            rows.append((f"run {r.run.name}", "-", "completes", "FAIL", r.status[:120]))
+            rows.append((f"run {r.run.name}", "-", "completes", "-", "-", "FAIL", r.status[:120]))
     for m in result.metrics:
-        value = "-" if m.value is None else f"{m.value:.4g}"
-        units = "" if m.metric.units in ("1", "") else f" {m.metric.units}"
+        judgement = m.judgement
+        units = m.metric.units
         thr = m.threshold.describe() if m.threshold else "(info)"
-        note = m.error[:120] if m.error else ""
-        if m.verdict == "FAIL" and m.threshold and m.threshold.known_miss:
-            note = f"known miss: {m.threshold.known_miss}"
-        rows.append((m.metric.name, value + units, thr, m.verdict, note))
+        evidence = m.threshold.evidence.value if m.threshold else "-"
+        recorded = "-" if m.recorded is None else _value_text(m.recorded, units)
+        note = judgement.note[:160]
+        if judgement.verdict is Verdict.INFO and m.metric.description:
+            note = m.metric.description[:160]
+        rows.append((m.metric.name, _value_text(m.value, units), thr, evidence, recorded, judgement.verdict.value,
+                     note))
     return rows
 
 
+def evidence_counts(results: list[CaseResult]) -> dict[str, dict[str, int]]:
+    """Thresholds per evidence class: ``{class: {"met": n, "total": n, VERDICT: n, ...}}``.
+
+    Met counts PASS and XPASS (the threshold holds); the verdicts are counted as well."""
+    counts: dict[str, dict[str, int]] = {e.value: {"met": 0, "total": 0} for e in Evidence}
+    for res in results:
+        for m in res.metrics:
+            if m.threshold is None:
+                continue
+            c = counts[m.threshold.evidence.value]
+            verdict = m.judgement.verdict
+            c["total"] += 1
+            c["met"] += verdict in (Verdict.PASS, Verdict.XPASS)
+            c[verdict.value] = c.get(verdict.value, 0) + 1
+    return counts
+
+
+def format_evidence_counts(counts: dict[str, dict[str, int]]) -> str:
+    """One line: independent references first, then the report, self-consistency and calibrations."""
+    def part(label: str, classes: tuple[Evidence, ...]) -> str:
+        met = sum(counts[e.value]["met"] for e in classes)
+        total = sum(counts[e.value]["total"] for e in classes)
+        xfail = sum(counts[e.value].get("XFAIL", 0) for e in classes)
+        return f"{label}: {met} of {total} met" + (f" ({xfail} known misses)" if xfail else "")
+
+    return "; ".join([
+        part("independent references (experiment, analytic)", (Evidence.EXPERIMENT, Evidence.ANALYTIC)),
+        part("report statements", (Evidence.REPORT,)),
+        part("self-consistency", (Evidence.SELF_CONSISTENCY,)),
+        part("calibrations", (Evidence.CALIBRATION,)),
+    ])
+
+
 def format_table(results: list[CaseResult], notes: bool = True) -> str:
-    """The pass/fail table of several cases, plain text."""
-    lines = []
-    header = ("case", "metric", "value", "threshold", "verdict")
+    """The verdict table of several cases, plain text, with the evidence counts below."""
+    header = ("case",) + ROW_COLUMNS[:-1]
     body = []
     for res in results:
-        for i, (metric, value, thr, verdict, note) in enumerate(result_rows(res)):
-            body.append((res.case.name if i == 0 else "", metric, value, thr, verdict, note))
-        body.append(("", f"=> case {res.verdict}", f"{res.resolution.value}, {res.wall_s:.0f} s", "", "", ""))
-    widths = [max(len(header[k]), *(len(row[k]) for row in body)) for k in range(5)]
+        for i, row in enumerate(result_rows(res)):
+            body.append((res.case.name if i == 0 else "",) + row)
+        body.append(("", f"=> case {res.verdict}", f"{res.resolution.value}, {res.wall_s:.0f} s")
+                    + ("",) * (len(ROW_COLUMNS) - 2))
+    n = len(header)
+    widths = [max(len(header[k]), *(len(row[k]) for row in body)) for k in range(n)]
     fmt = "  ".join(f"{{:<{w}}}" for w in widths)
-    lines.append(fmt.format(*header))
-    lines.append("  ".join("-" * w for w in widths))
+    lines = [fmt.format(*header), "  ".join("-" * w for w in widths)]
     for row in body:
-        line = fmt.format(*row[:5]).rstrip()
-        if notes and row[5]:
-            line += f"  ({row[5]})"
+        line = fmt.format(*row[:n]).rstrip()
+        if notes and row[n] and row[n - 1] not in ("PASS", "INFO"):
+            line += f"  ({row[n]})"
         lines.append(line)
+    lines.append("")
+    lines.append("thresholds by evidence: " + format_evidence_counts(evidence_counts(results)))
     return "\n".join(lines)

@@ -44,8 +44,14 @@ def test_every_shipped_case_parses_with_rationales():
 
 def test_targets_are_the_stated_ones():
     """The thresholds are the issue/SPEC targets, not loosened to what the solver does."""
-    assert load_case("dam-break-2d").thresholds["front_error_max"].max == 0.10
-    assert load_case("dam-break-2d-semi-implicit").thresholds["front_error_max"].max == 0.10
+    for name in ("dam-break-2d", "dam-break-2d-semi-implicit"):
+        thresholds = load_case(name).thresholds
+        corrected = load_case(name).metrics
+        assert thresholds["front_error_max_release_delay"].max == 0.10
+        shift = next(m for m in corrected if m.name == "front_error_max_release_delay").parameters
+        assert shift["fixed_time_shift_T"] == 0.175  # the literature's release correction, fixed
+        assert "front_error_max" not in thresholds  # the uncorrected error is information
+        assert "front_error_max_after_shift" not in thresholds  # a fitted shift is no validation
     hydro = load_case("hydrostatic-tank-2d").thresholds
     assert hydro["pressure_error_max"].max == 0.05
 
@@ -142,3 +148,87 @@ def test_cases_command_lists_every_case(capsys):
     for name in EXPECTED:
         assert f"{name}:" in out
     assert "rationale:" in out and "known miss:" in out
+
+
+def _with_known_miss(record: str, threshold: str = "max = 0.1", tolerance: str = "0.01") -> str:
+    text = _tiny().replace("max = 0.1", threshold, 1)
+    return text + f"""
+[thresholds.front_error_max.known_miss]
+note = "test"
+tolerance = {tolerance}
+{record}
+"""
+
+
+def test_a_known_miss_judges_against_its_record_at_that_resolution():
+    threshold = loads_case(_with_known_miss('quick = { value = 0.2, date = "2026-12-18" }')).thresholds[
+        "front_error_max"]
+    quick, default = Resolution.QUICK, Resolution.DEFAULT
+    assert threshold.judge(0.2, quick).verdict.value == "XFAIL"
+    assert threshold.judge(0.205, quick).verdict.value == "XFAIL"  # within the tolerance of the record
+    assert threshold.judge(0.25, quick).verdict.value == "FAIL"  # made worse
+    assert "made worse" in threshold.judge(0.25, quick).note
+    assert threshold.judge(0.05, quick).verdict.value == "XPASS"
+    assert threshold.judge(float("nan"), quick).verdict.value == "FAIL"
+    # no record at the default resolution: judged plainly
+    assert threshold.judge(0.2, default).verdict.value == "FAIL"
+    assert threshold.judge(0.05, default).verdict.value == "PASS"
+
+
+def test_a_two_sided_known_miss_is_judged_by_its_distance_outside_the_range():
+    text = _with_known_miss('quick = { value = 0.9, date = "2026-12-18" }', threshold="min = 0.5\nmax = 0.84",
+                            tolerance="0.02")
+    threshold = loads_case(text).thresholds["front_error_max"]
+    assert threshold.shortfall(0.9) == pytest.approx(0.06)
+    assert threshold.judge(0.91, Resolution.QUICK).verdict.value == "XFAIL"
+    assert threshold.judge(0.95, Resolution.QUICK).verdict.value == "FAIL"
+    assert threshold.judge(0.44, Resolution.QUICK).verdict.value == "XFAIL"  # the other side, as far out
+    assert threshold.judge(0.40, Resolution.QUICK).verdict.value == "FAIL"
+
+
+@pytest.mark.parametrize("record, tolerance, message", [
+    ('quick = { value = 0.05, date = "2026-12-18" }', "0.01", r"'thresholds.front_error_max.known_miss.quick.value' = 0.05 meets <= 0.1"),
+    ('quick = { value = 0.2, date = "18.12.2026" }', "0.01", r"'thresholds.front_error_max.known_miss.quick.date' = '18.12.2026' must be an ISO date"),
+    ('quick = { value = 0.2 }', "0.01", r"'thresholds.front_error_max.known_miss.quick.date' is missing"),
+    ("", "0.01", r"'thresholds.front_error_max.known_miss' records no value; give at least one of quick, default, full"),
+    ('quick = { value = 0.2, date = "2026-12-18" }', "-1.0", r"'thresholds.front_error_max.known_miss.tolerance' = -1.0 must be >= 0"),
+    ('fast = { value = 0.2, date = "2026-12-18" }', "0.01", r"unknown key 'thresholds.front_error_max.known_miss.fast'"),
+])
+def test_broken_known_misses_are_rejected(record, tolerance, message):
+    with pytest.raises(CaseError, match=message):
+        loads_case(_with_known_miss(record, tolerance=tolerance))
+
+
+def test_evidence_is_required_and_a_calibration_needs_a_held_out_threshold():
+    with pytest.raises(CaseError, match=r"'thresholds.front_error_max.evidence' is missing; allowed: 'experiment', "
+                                        r"'analytic', 'report', 'self-consistency', 'calibration'"):
+        loads_case(_tiny().replace('evidence = "experiment"\n', ""))
+    calibrated = _tiny().replace('evidence = "experiment"', 'evidence = "calibration"')
+    with pytest.raises(CaseError, match=r"evidence' = 'calibration' but no \[\[calibrations\]\] table names it"):
+        loads_case(calibrated)
+    table = """
+[[calibrations]]
+parameter = "collisional_stress.alpha"
+value = 30.0
+calibrated_on = ["front_error_max"]
+held_out = {held}
+how = "test"
+"""
+    with pytest.raises(CaseError, match=r"'calibrations\[0\].held_out' is empty; name the thresholds not used"):
+        loads_case(calibrated + table.format(held="[]"))
+    with pytest.raises(CaseError, match=r"'calibrations\[0\].held_out' has 'front_error_max', which chose the value"):
+        loads_case(calibrated + table.format(held='["front_error_max"]'))
+
+
+def test_every_shipped_calibration_holds_out_a_threshold():
+    """A parameter calibrated on a case is checked on a threshold it was not chosen on;
+    front-flume-3d (its reference made by the code) is self-consistency, not validation."""
+    for case in load_registry():
+        for calibration in case.calibrations:
+            assert calibration.held_out and not set(calibration.held_out) & set(calibration.calibrated_on)
+        for name, threshold in case.thresholds.items():
+            if threshold.known_miss:
+                assert threshold.known_miss.records, (case.name, name)
+    stress = load_case("column-collapse-3d-stress")
+    assert [c.parameter for c in stress.calibrations] == ["collisional_stress.alpha"]
+    assert {t.evidence.value for t in load_case("front-flume-3d").thresholds.values()} == {"self-consistency"}

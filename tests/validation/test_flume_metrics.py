@@ -68,6 +68,7 @@ time_s = 1.0
 reach_m = [0.0, 0.4]
 [thresholds.bulk]
 max = 1.0
+evidence = "analytic"
 rationale = "test"
 """
 

@@ -36,14 +36,19 @@ def test_validate_writes_report_and_changing_the_threshold_flips_the_verdict(wor
     loose = tiny_case(workdir, 10.0)
     code, out, err = _validate(loose, workdir / "loose", capsys)
     assert code == 0, out + err
-    assert re.search(r"front_error_max\s+\S+\s+<= 10\s+PASS", out), out
+    assert re.search(r"front_error_max\s+\S+\s+<= 10\s+experiment\s+-\s+PASS", out), out
     assert "=> case PASS" in out
+    assert "independent references (experiment, analytic): 1 of 1 met" in out
     assert "running dam-break-2d" in err
 
     html = (workdir / "loose" / "tiny-dam-break.html").read_text()
     assert "data:image/png;base64," in html  # figure embedded: the page is self-contained
     assert "Martin &amp; Moyce" in html and "code version" in html and "Resolved options" in html
     assert "numerics.d0=0.02" in html  # the scene with its overrides
+    # verdict and figure first, then the table, then the definitions collapsed
+    order = [html.index(k) for k in ("id='verdict'", "<img", "<table id='verdicts'", "<details><summary>Metric")]
+    assert order == sorted(order), order
+    assert "independent references (experiment, analytic): 1 of 1 met" in html
     md = (workdir / "loose" / "tiny-dam-break.md").read_text()
     assert "| front_error_max |" in md and "(tiny-dam-break-martin-moyce-front.png)" in md
     assert (workdir / "loose" / "tiny-dam-break-martin-moyce-front.png").stat().st_size > 1000
@@ -54,7 +59,7 @@ def test_validate_writes_report_and_changing_the_threshold_flips_the_verdict(wor
     code, out, err = _validate(strict, workdir / "strict", capsys)
     assert code == 1, out + err
     assert "reusing" in err and "running" not in err
-    assert re.search(r"front_error_max\s+\S+\s+<= 1e-06\s+FAIL", out), out
+    assert re.search(r"front_error_max\s+\S+\s+<= 1e-06\s+experiment\s+-\s+FAIL", out), out
     assert "=> case FAIL" in out
 
 
@@ -87,22 +92,69 @@ def test_every_shipped_case_resolves_its_scenes_at_every_resolution():
 
 
 def test_editing_the_shipped_dam_break_threshold_flips_its_row(workdir, capsys, fixed_code):
-    """The shipped dam-break-2d.toml copied and edited (10 % -> 1000 %), run tiny through
-    --set: front_error_max goes from FAIL to PASS with the same cached run and no code change."""
+    """The shipped dam-break-2d.toml copied and its threshold edited (10 % -> 1e-6, then
+    -> 1000 %), run tiny through --set: the release-corrected error goes from FAIL to PASS
+    with the same cached run and no code change; the uncorrected error stays information."""
     from datasets.cases import CASE_DIR
 
     text = (CASE_DIR / "dam-break-2d.toml").read_text()
-    block = text[text.index("[thresholds.front_error_max]"):]
+    block = text[text.index("[thresholds.front_error_max_release_delay]"):]
     assert block.splitlines()[1] == "max = 0.10"
     copy = workdir / "dam-break-2d.toml"
-    copy.write_text(text)
     tiny = ["--set", "numerics.d0=0.02", "--set", "numerics.end_time=0.15", "--no-figures"]
-    _, out, _ = _validate(copy, workdir / "shipped", capsys, *tiny)
-    assert re.search(r"front_error_max\s+\S+\s+<= 0.1\s+FAIL", out), out
+    copy.write_text(text.replace(block, block.replace("max = 0.10", "max = 1e-6", 1)))
+    code, out, _ = _validate(copy, workdir / "shipped", capsys, *tiny)
+    assert code == 1
+    assert re.search(r"front_error_max_release_delay\s+\S+\s+<= 1e-06\s+experiment\s+-\s+FAIL", out), out
+    assert re.search(r"front_error_max\s+\S+\s+\(info\)\s+-\s+-\s+INFO", out), out
     copy.write_text(text.replace(block, block.replace("max = 0.10", "max = 10.0", 1)))
-    _, out, err = _validate(copy, workdir / "edited", capsys, *tiny)
-    assert "reusing" in err
-    assert re.search(r"front_error_max\s+\S+\s+<= 10\s+PASS", out), out
+    code, out, err = _validate(copy, workdir / "edited", capsys, *tiny)
+    assert code == 0 and "reusing" in err
+    assert re.search(r"front_error_max_release_delay\s+\S+\s+<= 10\s+experiment\s+-\s+PASS", out), out
+
+
+def _known_miss_case(folder, max_error: float, recorded: float, tolerance: float, name: str):
+    """The tiny dam break with a known miss recorded at the default resolution."""
+    path = tiny_case(folder, max_error, name=name)
+    path.write_text(path.read_text() + f"""
+[thresholds.front_error_max.known_miss]
+note = "test record"
+tolerance = {tolerance!r}
+default = {{ value = {recorded!r}, date = "2026-12-18" }}
+""", encoding="utf-8")
+    return path
+
+
+def test_a_known_miss_is_a_regression_baseline(workdir, capsys, fixed_code):
+    """A known miss as recorded is XFAIL (exit 0, exit 1 with --strict); its record edited to
+    better than the measured value turns it into FAIL (exit 1); a known miss that is now met
+    is XPASS (exit 1: the case file must be updated)."""
+    code, out, _ = _validate(tiny_case(workdir, 1e-6, name="measure.toml"), workdir / "measure", capsys)
+    value = float(re.search(r"front_error_max\s+(\S+)", out).group(1))
+    assert code == 1 and value > 1e-3
+
+    as_recorded = _known_miss_case(workdir, 1e-6, value, 0.01 * value, "as-recorded.toml")
+    code, out, _ = _validate(as_recorded, workdir / "as-recorded", capsys)
+    assert code == 0, out
+    assert re.search(rf"front_error_max\s+{value:.4g}\s+<= 1e-06\s+experiment\s+{value:.4g}\s+XFAIL", out), out
+    assert "=> case XFAIL" in out
+    code, out, _ = _validate(as_recorded, workdir / "as-recorded", capsys, "--strict")
+    assert code == 1 and "--strict" in out
+
+    worse = _known_miss_case(workdir, 1e-6, 0.5 * value, 0.01 * value, "worse.toml")
+    code, out, _ = _validate(worse, workdir / "worse", capsys)
+    assert code == 1, out
+    assert re.search(r"front_error_max\s+\S+\s+<= 1e-06\s+experiment\s+\S+\s+FAIL\s+\(known miss made worse", out), out
+    assert "=> case FAIL" in out
+
+    met = _known_miss_case(workdir, 10.0, 20.0, 0.1, "met.toml")
+    code, out, _ = _validate(met, workdir / "met", capsys)
+    assert code == 1, out
+    assert re.search(r"front_error_max\s+\S+\s+<= 10\s+experiment\s+20\s+XPASS\s+\(known miss now met", out), out
+    html = (workdir / "met" / "tiny-dam-break.html").read_text()
+    assert "XPASS" in html and "<th>recorded</th>" in html and "<th>evidence</th>" in html
+    summary = (workdir / "met" / "summary.json").read_text()
+    assert '"verdict": "XPASS"' in summary and '"recorded": 20.0' in summary
 
 
 def test_a_run_file_made_elsewhere_stands_in_for_the_case_run(workdir, capsys, fixed_code):
@@ -133,8 +185,8 @@ def test_a_run_file_made_elsewhere_stands_in_for_the_case_run(workdir, capsys, f
     code, out, err = _validate(case_file, workdir / "other", capsys, "--run", f"explicit={other}",
                                "--allow-differences")
     assert code == 1
-    assert re.search(r"run explicit\s+-\s+completes\s+FAIL.*numerics.courant = 0.1", out), out
-    assert re.search(r"front_error_max\s+\S+\s+<= 10\s+PASS", out)  # the metric is still computed
+    assert re.search(r"run explicit\s+-\s+completes\s+-\s+-\s+FAIL.*numerics.courant = 0.1", out), out
+    assert re.search(r"front_error_max\s+\S+\s+<= 10\s+experiment\s+-\s+PASS", out)  # still computed
 
     for bad, message in ((["--run", "explicit"], "give NAME=FILE"), (["--run", f"nope={made}"], "has no run 'nope'"),
                          (["--run", f"explicit={workdir / 'missing.nc'}"], "does not exist")):

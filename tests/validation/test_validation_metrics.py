@@ -74,6 +74,7 @@ units = "1"
 time_s = 1.0
 [thresholds.front]
 max = 0.1
+evidence = "analytic"
 rationale = "test"
 """
 

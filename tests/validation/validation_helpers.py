@@ -35,6 +35,7 @@ statistic = "max_abs"
 
 [thresholds.front_error_max]
 max = {max}
+evidence = "experiment"
 rationale = "test threshold"
 """
 

@@ -3,8 +3,11 @@
 
 ``workbench validate CASE [--quick|--full] [--out DIR]`` runs (or reuses) the case's
 simulations, computes its metrics, applies the thresholds of the case file, writes
-``DIR/<case>.html`` and ``DIR/<case>.md`` (with the figures) and ``DIR/index.html``,
-prints the pass/fail table and exits 1 when a threshold is missed or a run fails.
+``DIR/<case>.html`` and ``DIR/<case>.md`` (with the figures), ``DIR/index.html`` and
+``DIR/summary.json``, prints the verdict table with the counts by evidence class and exits
+1 when a metric FAILs (a miss, or a known miss worse than its record), is an XPASS (a known
+miss now met: the case file needs updating), cannot be computed, or a run fails; with
+``--strict`` an XFAIL (a known miss as recorded) counts as a failure too.
 ``--run NAME=FILE`` takes a run file made elsewhere for the case's run NAME when its
 recorded options are the case's (``workbench.validation.supplied_run``).
 """
@@ -23,7 +26,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "validate", help="run validation cases against their thresholds and write the report",
         description="Run a validation case (or all with --all), compare its metrics with the thresholds of "
-                    "its TOML file, write an HTML + Markdown report and exit 1 if any threshold is missed.")
+                    "its TOML file, write an HTML + Markdown report and exit 1 on a FAIL (a miss, or a known "
+                    "miss worse than its record) or an XPASS (a known miss now met); XFAIL (a known miss as "
+                    "recorded) exits 0 unless --strict.")
     p.add_argument("case", nargs="*", metavar="CASE", help="shipped case name (see 'workbench cases') or a case .toml")
     p.add_argument("--all", action="store_true", help="every shipped case")
     res = p.add_mutually_exclusive_group()
@@ -36,6 +41,7 @@ def register(subparsers) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="extra scene override for every run, after the case's own (repeatable; shown in the report)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures (faster)")
+    p.add_argument("--strict", action="store_true", help="exit 1 on a known miss (XFAIL) too")
     p.add_argument("--run", dest="supplied", action="append", default=[], metavar="NAME=FILE",
                    help="use a run file made elsewhere (workbench run, another machine) for the case's run NAME "
                         "instead of running it; its recorded options must be the case's (repeatable; one case)")
@@ -103,31 +109,63 @@ def validate_command(args: argparse.Namespace) -> int:
         print(f"  {case.name}: {result.verdict} ({result.wall_s:.1f} s); report {html_path}", file=sys.stderr)
         results.append(result)
     index = write_report_index(results, out)
+    write_summary_json(results, out)
     wall = time.perf_counter() - t0
     print(format_table(results))
-    print(f"\n{sum(r.verdict == 'PASS' for r in results)} of {len(results)} cases pass; "
-          f"{wall:.0f} s wall; report: {index}")
-    return 0 if all(r.verdict == "PASS" for r in results) else 1
+    failing = [r.case.name for r in results if r.blocks(args.strict)]
+    tally = ", ".join(f"{n} {v}" for v in ("PASS", "XFAIL", "XPASS", "FAIL", "ERROR")
+                      if (n := sum(r.verdict == v for r in results)))
+    print(f"\ncases: {tally}; {wall:.0f} s wall; report: {index}")
+    if failing:
+        print(f"exit 1: {', '.join(failing)}" + (" (--strict: known misses count)" if args.strict else ""))
+    return 1 if failing else 0
+
+
+def write_summary_json(results, out: Path) -> Path:
+    """``out/summary.json``: every metric's value, threshold, evidence, record and verdict,
+    and the counts by evidence class, of this invocation."""
+    from workbench.validation import evidence_counts, format_evidence_counts
+
+    cases = []
+    for r in results:
+        metrics = []
+        for m in r.metrics:
+            t = m.threshold
+            metrics.append({"metric": m.metric.name, "value": m.value, "units": m.metric.units,
+                            "threshold": t.describe() if t else None, "evidence": t.evidence.value if t else None,
+                            "recorded": m.recorded, "verdict": m.verdict, "note": m.judgement.note})
+        cases.append({"case": r.case.name, "resolution": r.resolution.value, "verdict": r.verdict,
+                      "runs_ok": all(run.ok for run in r.runs), "code_version": r.code_version,
+                      "started": r.started, "metrics": metrics})
+    counts = evidence_counts(results)
+    path = Path(out) / "summary.json"
+    path.write_text(json.dumps({"cases": cases, "evidence": counts, "evidence_line": format_evidence_counts(counts)},
+                               indent=1))
+    return path
 
 
 def case_page(result):
-    """The :class:`reports.html.ReportPage` of a case result."""
+    """The :class:`reports.html.ReportPage` of a case result: verdict and figures first, then
+    the table (evidence class, recorded value), then the definitions, collapsed."""
     from reports.html import ReportPage
-    from workbench.validation import result_rows
+    from workbench.validation import ROW_COLUMNS, evidence_counts, format_evidence_counts, result_rows
 
     case = result.case
-    rows = [row for row in result_rows(result)]
     thresholds = []
     for m in result.metrics:
         t = m.threshold
         if t is None:
             continue
-        line = f"{m.metric.name} {t.describe()}: {t.rationale}"
+        line = f"{m.metric.name} {t.describe()} [{t.evidence.value}]: {t.rationale}"
         if t.source:
             line += f" [source: {t.source}]"
         if t.known_miss:
-            line += f" [known miss: {t.known_miss}]"
+            records = "; ".join(f"{res.value} {rec.value:.4g} on {rec.date}" + (f" ({rec.how})" if rec.how else "")
+                                for res, rec in t.known_miss.records.items())
+            line += f" [known miss, tolerance {t.known_miss.tolerance:g}, recorded {records}: {t.known_miss.note}]"
         thresholds.append(line)
+    calibrations = [f"{c.parameter} = {c.value:g} chosen on {', '.join(c.calibrated_on)}; held out: "
+                    f"{', '.join(c.held_out)}; {c.how}" for c in case.calibrations]
     ref = case.reference
     ref_text = f"{ref.kind.value}: {ref.origin}"
     if ref.file is not None:
@@ -154,14 +192,18 @@ def case_page(result):
         details.append(f"{m.metric.name} [{m.metric.kind.value}: {params}]: {m.metric.description}"
                        + (f" ({extra})" if extra else ""))
     sections.insert(0, ("Case file", case.source_toml))
+    definitions = [("Metric definitions", details), ("Thresholds, evidence and rationale", thresholds)]
+    if calibrations:
+        definitions.append(("Calibrations", calibrations))
     return ReportPage(
         name=case.name,
         title=f"{case.title} ({result.resolution.value})",
         verdict=result.verdict,
-        columns=("metric", "value", "threshold", "verdict", "note"),
-        rows=rows,
-        paragraphs=[("Case", case.description), ("Reference", ref_text), ("Runs", runs),
-                    ("Metric definitions", details), ("Thresholds and rationale", thresholds)],
+        summary=format_evidence_counts(evidence_counts([result])),
+        columns=ROW_COLUMNS,
+        rows=result_rows(result),
+        paragraphs=[("Case", case.description), ("Reference", ref_text), ("Runs", runs)],
+        definitions=definitions,
         sections=sections,
         figures=dict(result.figures),
         figure_notes=dict(result.figure_errors),
@@ -190,26 +232,38 @@ def write_case_report(result, out: Path):
 
 
 def write_report_index(results, out: Path):
+    """``out/index.html``: one line per case validated into ``out`` (this run and earlier
+    ones, kept in ``out/index.json``) and the counts by evidence class over them."""
     from reports.html import write_index
+    from workbench.validation import evidence_counts, format_evidence_counts
 
-    entries = []
-    for r in results:
-        failed = [m.metric.name for m in r.metrics if m.verdict in ("FAIL", "ERROR")]
-        summary = (f"{r.resolution.value}; " + (f"missed: {', '.join(failed)}" if failed else "all thresholds met")
-                   + f"; {r.started}; code {r.code_version}")
-        entries.append((r.case.name, r.case.name, r.verdict, summary))
-    # keep the entries of cases validated earlier into the same folder
     record = Path(out) / "index.json"
-    known = {}
+    known: dict[str, dict] = {}
     if record.exists():
         try:
-            known = {e[0]: tuple(e) for e in json.loads(record.read_text())}
-        except (ValueError, TypeError):
+            known = {e["case"]: e for e in json.loads(record.read_text()) if isinstance(e, dict) and "counts" in e}
+        except (ValueError, TypeError, KeyError):
             known = {}
-    known.update({e[0]: e for e in entries})
+    for r in results:
+        blocking = [m.metric.name for m in r.metrics if m.verdict in ("FAIL", "ERROR", "XPASS")]
+        xfail = [m.metric.name for m in r.metrics if m.verdict == "XFAIL"]
+        summary = (f"{r.resolution.value}; " + (f"FAIL/XPASS/ERROR: {', '.join(blocking)}; " if blocking else "")
+                   + (f"known misses: {', '.join(xfail)}; " if xfail else "")
+                   + f"{format_evidence_counts(evidence_counts([r]))}; {r.started}; code {r.code_version}")
+        known[r.case.name] = {"case": r.case.name, "verdict": r.verdict, "summary": summary,
+                              "counts": evidence_counts([r])}
     record.write_text(json.dumps(list(known.values()), indent=1))
-    html_path, _ = write_index(sorted(known.values()), out, metadata={"code version": results[0].code_version}
-                               if results else None)
+    total: dict[str, dict[str, int]] = {}
+    for entry in known.values():
+        for evidence, counts in entry["counts"].items():
+            for key, n in counts.items():
+                total.setdefault(evidence, {}).setdefault(key, 0)
+                total[evidence][key] += n
+    metadata = {"thresholds by evidence": format_evidence_counts(total)}
+    if results:
+        metadata["code version"] = results[0].code_version
+    entries = sorted((e["case"], e["case"], e["verdict"], e["summary"]) for e in known.values())
+    html_path, _ = write_index(entries, out, metadata=metadata)
     return html_path
 
 
@@ -226,12 +280,18 @@ def cases_command(args: argparse.Namespace) -> int:
                   f"full {list(run.full) or '-'}")
         for m in case.metrics:
             t = case.thresholds.get(m.name)
-            limit = t.describe() if t else "(info)"
+            limit = f"{t.describe()} [{t.evidence.value}]" if t else "(info)"
+            if t and t.known_miss:
+                limit += " known miss: " + ", ".join(f"{res.value} {rec.value:.4g} ({rec.date})"
+                                                     for res, rec in t.known_miss.records.items())
             print(f"  metric {m.name} [{m.kind.value}, {m.units}]: {limit}")
             if args.verbose and t:
                 print(f"      rationale: {t.rationale}")
                 if t.known_miss:
-                    print(f"      known miss: {t.known_miss}")
+                    print(f"      known miss (tolerance {t.known_miss.tolerance:g}): {t.known_miss.note}")
+        for c in case.calibrations:
+            print(f"  calibration {c.parameter} = {c.value:g}: chosen on {', '.join(c.calibrated_on)}; "
+                  f"held out {', '.join(c.held_out)}")
         if case.figures:
             print(f"  figures: {', '.join(f.value for f in case.figures)}")
     return 0
