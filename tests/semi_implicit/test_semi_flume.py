@@ -1,8 +1,9 @@
-"""A tiny mode-A flume (issue 4; the set-up of hirano-flume at d0 = 1 cm, 1 m long):
+"""A tiny mode-A flume (the set-up of the hirano-flume scene at d0 = 1 cm, 1 m long):
 water enters by an inflow at q = 0.02 m^2/s onto a movable bed of held solid particles on
-a 15 degree slope. The front of the moving flow advances monotonically at a speed set by
-the discharge, the water volume in the flume is the delivered one, and the water entrains
-bed particles, while the same bed without the water keeps every particle held."""
+a 15 degree slope. The front of the moving flow advances monotonically, the water volume
+in the flume is the delivered one, and the water entrains bed particles behind its front,
+while the same bed without the water keeps every particle held; with the collisional
+stress, where the released grains run relative to the water front."""
 import numpy as np
 import pytest
 
@@ -106,12 +107,16 @@ def _run(water: bool, stress: bool, end_time_s: float = END_TIME_S, sliding: boo
 
 
 @pytest.mark.slow
-def test_water_front_advances_with_the_discharge_and_entrains_the_bed_behind_it():
-    """Drag only (collisional stress off): the front of the moving flow advances
-    monotonically at the speed the discharge implies (q / h_in = u_in = 1 m/s for the
-    2-layer inflow; measured 1.05 m/s from 0.05 to 0.95 s), the water in the flume is the
-    delivered water, the water entrains bed particles (measured 144 of 300 by 1 s) and none
-    ahead of its front; the same bed without the water keeps every particle held, at rest."""
+def test_water_front_advances_monotonically_and_entrains_the_bed_behind_it():
+    """Drag only (collisional stress off): the front of the moving flow never goes back
+    by more than d0/2 between snapshots and stays in the 1 m flume for at least 10
+    snapshots (0.5 s), the water in the flume is the delivered water, the water entrains
+    bed particles (measured 146 of 300 by 1 s) and none more than 2 d0 ahead of its front
+    (the water's reach, re = 2.1 d0); the same bed without the water keeps every particle
+    held, at rest. The front speed is printed as information only (measured 1.01 m/s from 0.05 to 0.9 s, the inflow velocity
+    q / h_in being 1 m/s): no reference gives the speed of this surge on a 15 degree movable
+    bed (by continuity it is q over the mean depth behind the front, which the inflow's
+    depth h_in does not fix), so no band around the inflow velocity is a validation."""
     sim, rec = _run(water=True, stress=False)
     d0 = sim.scene.numerics.d0_m
     u_in = sim.scene.inflows[0].velocity_m_per_s
@@ -122,7 +127,7 @@ def test_water_front_advances_with_the_discharge_and_entrains_the_bed_behind_it(
     assert arrived.sum() >= 10
     assert (np.diff(front[arrived]) >= -0.5 * d0).all(), f"the front went back: {front[arrived].round(3).tolist()}"
     speed = np.polyfit(t[arrived], front[arrived], 1)[0]
-    assert 0.7 * u_in <= speed <= 1.5 * u_in, f"front speed {speed:.3f} m/s, inflow velocity {u_in:g} m/s"
+    print(f"front speed {speed:.3f} m/s (information), inflow velocity {u_in:g} m/s")
     # water: every delivered particle is in the flume or among the removed ones
     delivered = round(sim.inflow.delivered_volume / d0**2)
     assert delivered == round(0.02 * END_TIME_S / d0**2)
@@ -139,7 +144,7 @@ def test_water_front_advances_with_the_discharge_and_entrains_the_bed_behind_it(
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason=(
-    "issue 4, measured: with the collisional stress a release wave runs ahead of the water at about 1.5 m/s "
+    "measured: with the collisional stress a release wave runs ahead of the water at about 1.5 m/s "
     "(61 bed particles released more than 2 d0 ahead of the water front at 0.3 s, 134 at 0.6 s; the whole "
     "300-particle bed released by 0.65 s): released particles creep (0.07 m/s) but carry the collisional "
     "viscosity (about 0.02 m2/s at C = C*), whose viscous acceleration on their held neighbours exceeds the "
@@ -152,13 +157,21 @@ def test_with_the_collisional_stress_the_bed_is_entrained_only_under_the_water()
 
 
 @pytest.mark.slow
-def test_with_sliding_friction_the_stress_model_entrains_the_bed_only_under_the_water():
+def test_with_sliding_friction_released_grains_stay_within_5_d0_of_the_water_front():
     """The same flume with the bed's ``sliding_friction``: released grains keep the
     Coulomb friction of the entrainment criterion, so they no longer creep ahead and
-    carry the release on to their held neighbours. Measured: the farthest released grain
-    stays within 2-4 d0 of the water front (grains pushed at the surge's nose; without the
-    friction the release wave leads by up to 44 d0, 14-132 grains more than 2 d0 ahead),
-    and the water erodes the bed behind its front (260 of 300 released by 1 s)."""
+    carry the release on to their held neighbours, and no release wave runs ahead of the
+    water. Asserted at every snapshot (0.05 s): the farthest released grain is less than
+    5 d0 ahead of the water front, and at most 10 grains are more than 2 d0 ahead (the
+    strip from 2 to 5 d0 over the 3-layer bed holds 9 lattice sites); the water erodes
+    the bed (at least 50 grains released). The bound separates a nose from a release wave:
+    without the friction the release wave outruns the water by about 0.5 m/s (the strict
+    xfail above), 5 d0 in 0.1 s, and leads by up to 44 d0 with 14-132 grains more than
+    2 d0 ahead. The bed is not entrained only under the water: the grains pushed at the
+    surge's nose release bed grains beyond the water's reach (re = 2.1 d0). Measured: the
+    farthest released grain 0-3.8 d0 ahead, 0-5 grains more than 2 d0 ahead, releases up to
+    3.9 d0 ahead of the water front (sampled every 2 ms; at most 1.1 d0 with drag only),
+    264 of 300 grains released by 1 s."""
     sim, rec = _run(water=True, stress=True, sliding=True)
     d0 = sim.scene.numerics.d0_m
     released = sim.integrator.bed.released_total
