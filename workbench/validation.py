@@ -861,7 +861,8 @@ def result_rows(result: CaseResult) -> list[tuple[str, ...]]:
     for r in result.runs:
         if not r.ok:
             rows.append((f"run {r.run.name}", "-", "completes", "-", "-", "FAIL", r.status[:120]))
-    for m in result.metrics:
+    # thresholded metrics first, information after
+    for m in sorted(result.metrics, key=lambda m: m.threshold is None):
         judgement = m.judgement
         units = m.metric.units
         thr = m.threshold.describe() if m.threshold else "(info)"
@@ -900,12 +901,12 @@ def format_evidence_counts(counts: dict[str, dict[str, int]]) -> str:
         xfail = sum(counts[e.value].get("XFAIL", 0) for e in classes)
         return f"{label}: {met} of {total} met" + (f" ({xfail} known misses)" if xfail else "")
 
-    return "; ".join([
-        part("independent references (experiment, analytic)", (Evidence.EXPERIMENT, Evidence.ANALYTIC)),
-        part("report statements", (Evidence.REPORT,)),
-        part("self-consistency", (Evidence.SELF_CONSISTENCY,)),
-        part("calibrations", (Evidence.CALIBRATION,)),
-    ])
+    groups = [("independent references (experiment, analytic)", (Evidence.EXPERIMENT, Evidence.ANALYTIC)),
+              ("report statements", (Evidence.REPORT,)), ("self-consistency", (Evidence.SELF_CONSISTENCY,)),
+              ("calibrations", (Evidence.CALIBRATION,))]
+    # the independent references always; the other classes where there are any
+    return "; ".join(part(label, classes) for k, (label, classes) in enumerate(groups)
+                     if k == 0 or sum(counts[e.value]["total"] for e in classes))
 
 
 def format_table(results: list[CaseResult], notes: bool = True) -> str:
