@@ -1,16 +1,18 @@
-"""Validation of mode A against analytic references (SPEC sections 3 and 8), short runs
-behind ``slow``: a two-layer column at rest (piecewise-linear pressure with slopes
-rho_solid g and rho_water g, both PPE Laplacian variants), water at rest in a tank
-(hydrostatic pressure and the residual speed against the acceptance thresholds of issue
-3: met after the start lattice has rearranged, missed from t = 0, a strict xfail with the
-measured numbers), and the settling
-tank with and without the collisional stress model (the stress slows the sediment)."""
+"""Validation of mode A against analytic references and the report (SPEC sections 3 and
+8), short runs behind ``slow``: a two-layer column at rest (piecewise-linear pressure with
+slopes rho_solid g and rho_water g, both PPE Laplacian variants), water at rest in a tank
+(hydrostatic pressure and the residual speed against the acceptance thresholds: met after
+the start lattice has rearranged, missed from t = 0, a strict xfail with the measured
+numbers), the settling tank with and without the collisional stress model (the stress
+slows the sediment; without it the sediment reaches the right wall far earlier than the
+report's 0.75 s, a strict xfail with the measured arrival) and the dam break against
+Martin & Moyce with the case's release correction."""
 import numpy as np
 import pytest
 
 from cases import hydrostatic_scene, pressure_slopes, two_layer_scene
 from helpers import assert_close
-from solver.run import Simulation
+from solver.run import Probe, Simulation
 from solver.scene import load_scene
 
 G = 9.81
@@ -150,30 +152,75 @@ def test_settling_tank_stress_model_slows_the_sediment():
     assert y_free.mean() < 0.1 and y_stress.mean() < 0.1
 
 
-@pytest.mark.slow
-def test_settling_tank_without_stress_reaches_the_right_wall_and_sloshes_back():
-    """Issue 3: without the stress model the sediment reaches the right wall and sloshes
-    back. The shipped d0 = 5 mm run to 1.5 s through the run loop (with its instability
-    checks): before the look-ahead collisions of mode A it stopped at 0.71 s (a spray pair
-    thrown out at 48 m/s). The sediment front is within d0 of the right wall by 0.75 s and
-    its centre of mass is back towards the left by 1.5 s."""
+class _SolidsAt(Probe):
+    """The x of every solid particle at the snapshots at ``times_s``."""
+
+    def __init__(self, times_s):
+        self.times_s = times_s
+        self.x = {}
+
+    def write(self, sim):
+        for t in self.times_s:
+            if abs(sim.time_s - t) < 1e-9:
+                s = sim.state
+                n = s.n_active
+                self.x[t] = s.position[0, :n][s.kind[:n] == 4].copy()
+
+
+@pytest.fixture(scope="module")
+def settling_tank_without_stress(tmp_path_factory):
+    """The shipped settling-tank scene (d0 = 5 mm, stress model off) to 1.5 s through the
+    run loop (with its instability checks), its snapshots written for the case's metric
+    code and the solid particles' x kept at 0.75 s and 1.5 s."""
+    from workbench.output import NetcdfWriter
+
     scene = load_scene("settling-tank")
-    sim = Simulation(scene)
-    d0 = scene.numerics.d0_m
-    s = sim.state
+    solids = _SolidsAt((0.75, 1.5))
+    path = tmp_path_factory.mktemp("settling-tank") / "settling-tank.nc"
+    sim = Simulation(scene, writers=[solids, NetcdfWriter(path)])
+    summary = sim.run()
+    return sim, summary, solids.x, path
 
-    def solids():
-        n = s.n_active
-        solid = s.kind[:n] == 4
-        return s.position[0, :n][solid]
 
-    sim.run(end_time_s=0.75)
-    x_075 = solids()
-    assert x_075.max() + 0.5 * d0 >= 0.25 - d0, "sediment not at the right wall by 0.75 s"
-    summary = sim.run(end_time_s=1.5)
+@pytest.mark.slow
+def test_settling_tank_without_stress_touches_the_right_wall_at_0_75_s_and_sloshes_back(
+        settling_tank_without_stress):
+    """Without the stress model the shipped d0 = 5 mm run completes to 1.5 s (before the
+    look-ahead collisions of mode A it stopped at 0.71 s, a spray pair thrown out at
+    48 m/s); at the 0.75 s snapshot the sediment front (farthest solid centre + d0/2) is
+    within d0 of the right wall (inner face at 0.25 m), and by 1.5 s the sediment's centre
+    of mass is back towards the left by more than 1 cm. This does not test when the front
+    first reaches the wall (the report's 'at about 0.75 s'): that is the next test."""
+    sim, summary, x, _ = settling_tank_without_stress
+    d0 = sim.scene.numerics.d0_m
     assert summary.stop_reason == "end time reached"
-    x_150 = solids()
-    assert x_150.mean() < x_075.mean() - 0.01, "the sediment did not slosh back"
+    assert x[0.75].max() + 0.5 * d0 >= 0.25 - d0, "sediment not at the right wall at 0.75 s"
+    assert x[1.5].mean() < x[0.75].mean() - 0.01, "the sediment did not slosh back"
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "the sediment front first reaches the right wall (x = 0.24 m) at 0.268 s at d0 = 5 mm, about 3 times "
+    "earlier than the report's 'at about 0.75 s' (0.60-0.90 s, the case's threshold): without the stress "
+    "model the sediment, a dense Newtonian fluid, runs along the floor to the wall"))
+def test_settling_tank_without_stress_reaches_the_right_wall_at_about_0_75_s(settling_tank_without_stress):
+    """Report 2.1.3, Fig-12: without the stress model the sediment hits the right wall at
+    about 0.75 s. The arrival is the case's ``arrival_at_right_wall_without_stress``
+    (datasets/cases/settling-tank.toml: the first time the robust front of the solid
+    particles, + d0/2, reaches x = 0.24 m, within d0 of the wall, linear between
+    snapshots), computed by :func:`workbench.validation.compute_metric`, and must lie in
+    the case's reading of the report, 0.60-0.90 s. Measured 0.268 s, with 1 and 2 Numba
+    threads."""
+    from datasets.cases import load_case
+    from workbench.validation import compute_metric
+
+    _, _, _, path = settling_tank_without_stress
+    case = load_case("settling-tank")
+    metric = next(m for m in case.metrics if m.name == "arrival_at_right_wall_without_stress")
+    outcome = compute_metric(metric, path, case)
+    assert not outcome.error, outcome.error
+    print(f"sediment front first at the right wall at {outcome.value:.3f} s")
+    assert 0.60 <= outcome.value <= 0.90, f"arrival at the right wall {outcome.value:.3f} s, report about 0.75 s"
 
 
 @pytest.fixture(scope="module")
