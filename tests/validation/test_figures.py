@@ -155,26 +155,39 @@ def test_overlay_command_on_mp4_footage(footage, tmp_path):
     assert_close(rows[wet], scene.bed_row - 0.01 / scene.metres_per_pixel, atol=1e-6, what="surface row")
 
 
-def test_figures_command_writes_martin_moyce_and_lists_skipped(tmp_path, capsys):
+def test_figures_command_writes_martin_moyce_and_fig_10_and_lists_a_missing_scene_as_skipped(
+        tmp_path, capsys, monkeypatch):
     """`workbench figures --quick --only ...`: the Martin & Moyce figure from the two
-    dam-break cases (coarsened to a/10 and T = 1.5 by --set, seconds); the flume figures are listed with their status."""
+    dam-break cases and Fig-10 from the shipped hirano-flume scene (both coarsened by
+    --set to d0 = 2 cm and 0.15 s, seconds) are written, exit status 0; a figure whose
+    scene is not among the shipped ones (hirano-flume taken out of the list) is listed
+    as skipped, naming the scene, and does not fail the command."""
+    import solver.scene
     from workbench.cli import main
 
+    coarse = ["--set", "numerics.d0=0.02", "--set", "numerics.end_time=0.15"]
     code = main(["figures", "--quick", "--out", str(tmp_path), "--only", "martin-moyce-front", "--only", "fig-10",
-                 "--set", "numerics.d0=0.02", "--set", "numerics.end_time=0.15"])
+                 *coarse])
     out = capsys.readouterr().out
     assert "martin-moyce-front  written" in out
     assert (tmp_path / "martin-moyce-front.png").stat().st_size > 1000
     row = next(line for line in out.splitlines() if line.startswith("fig-10"))
-    assert row.split()[1] in ("skipped", "written", "failed")  # skipped until issue 4 ships hirano-flume
-    if row.split()[1] == "skipped":
-        assert "hirano-flume not shipped" in row
-        assert code == 0
+    assert row.split()[1] == "written", row
+    assert (tmp_path / "fig-10.png").stat().st_size > 1000
+    assert code == 0
+
+    shipped = [name for name in solver.scene.shipped_scene_names() if name != "hirano-flume"]
+    monkeypatch.setattr(solver.scene, "shipped_scene_names", lambda: shipped)
+    code = main(["figures", "--quick", "--out", str(tmp_path / "skipped"), "--only", "fig-10", *coarse])
+    row = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("fig-10"))
+    assert row.split()[1] == "skipped" and "scene hirano-flume not shipped" in row, row
+    assert not (tmp_path / "skipped" / "fig-10.png").exists()
+    assert code == 0
 
 
 def test_flume_figure_generators_on_a_tiny_dam_break(tmp_path):
-    """The generators of Fig-10/11/13/15/16/17 (whose flume scenes are pending) run end
-    to end on a shipped scene put in their place: a dam break at a/10 to 0.15 s, two
+    """The generators of Fig-10/11/13/15/16/17 (whose flume scenes take minutes to hours)
+    run end to end on a shipped scene put in their place: a dam break at a/10 to 0.15 s, two
     variants, a station and times inside the run; Fig-13 on the synthetic footage."""
     import argparse
     from dataclasses import replace

@@ -1,6 +1,6 @@
 """``workbench figures [--quick] [--out DIR]``: regenerate the report's figures (Fig-10
 to Fig-17 and the Martin & Moyce front comparison) from the cases and scenes that are
-shipped; a figure whose scene is not shipped yet is listed as skipped, with the reason.
+shipped; a figure whose scene is not among the shipped scenes is listed as skipped, naming it.
 
 ``workbench overlay RUN.nc FOOTAGE --calibration CAL.json``: report Fig-13 for any run
 and any ingested footage (a video or an image sequence): the simulated free surface and
@@ -29,7 +29,6 @@ class FigureSpec:
     scenes: tuple[str, ...] = ()  # every one must be shipped
     cases: tuple[str, ...] = ()  # validation cases whose runs it draws
     generator: str = ""  # function name in this module
-    pending: str = ""  # why a scene may be missing
     times_s: tuple[float, ...] = ()
     stations_m: tuple[float, ...] = ()
     # (label, overrides) of each run of the figure's first scene; "{material}" in an
@@ -38,7 +37,6 @@ class FigureSpec:
     quick: tuple[str, ...] = ()  # overrides added at --quick (the scene's stated quick resolution)
 
 
-ISSUE_4 = "the flume scenes are being built (issue 4)"
 #: the numerical flume's variants (label, overrides): the runs of its validation case
 #: (datasets/cases/numerical-flume-3d.toml), so Fig-16/17, `workbench validate` and
 #: benchmarks/bench_numerical_flume.py run the same simulations (and share the run cache)
@@ -47,26 +45,26 @@ FIGURES = (
     FigureSpec("martin-moyce-front", "dam-break front against Martin & Moyce (1952)",
                cases=("dam-break-2d", "dam-break-2d-semi-implicit"), generator="_martin_moyce"),
     FigureSpec("fig-10", "particles by phase and concentration field (Hirano flume)", scenes=("hirano-flume",),
-               generator="_fig10", pending=ISSUE_4, times_s=(0.0, 2.6, 5.0, 7.95, 10.0)),
+               generator="_fig10", times_s=(0.0, 2.6, 5.0, 7.95, 10.0)),
     FigureSpec("fig-11", "normalised velocity profiles at x = 6.86 ... 6.94 m (Hirano flume)",
-               scenes=("hirano-flume",), generator="_fig11", pending=ISSUE_4, times_s=(14.0,),
+               scenes=("hirano-flume",), generator="_fig11", times_s=(14.0,),
                stations_m=(6.86, 6.88, 6.90, 6.92, 6.94)),
     FigureSpec("fig-12", "settling tank without and with the stress model",
                scenes=("settling-tank", "settling-tank-stress"), generator="_fig12",
                times_s=(0.25, 0.5, 0.75, 1.0, 1.5)),
     FigureSpec("fig-13", "experimental frames with the simulated free surface and front (generation flume)",
-               scenes=("generation-flume-2d",), generator="_fig13", pending=ISSUE_4, times_s=(1.03, 2.03, 3.50)),
+               scenes=("generation-flume-2d",), generator="_fig13", times_s=(1.03, 2.03, 3.50)),
     FigureSpec("fig-14", "column collapse, side and top views for C = 0.400, 0.500, 0.545",
                cases=("column-collapse-3d-stress",), generator="_fig14"),
     FigureSpec("fig-15", "front position against time for alpha = 0.02, 0.08, 0.32, 1.0 (front flume)",
-               scenes=("front-flume-3d",), generator="_fig15", pending=ISSUE_4,
+               scenes=("front-flume-3d",), generator="_fig15",
                variants=tuple((f"alpha = {a:g}", (f"collisional_stress.alpha={a}",)) for a in (0.02, 0.08, 0.32, 1.0)),
                quick=("numerics.d0=0.007", "numerics.end_time=1.2")),
     FigureSpec("fig-16", "numerical flume snapshots coloured by velocity", scenes=("numerical-flume-3d",),
-               generator="_fig16", pending=ISSUE_4, times_s=FIG16_TIMES_S, variants=NUMERICAL_FLUME_VARIANTS,
+               generator="_fig16", times_s=FIG16_TIMES_S, variants=NUMERICAL_FLUME_VARIANTS,
                quick=("numerics.d0=0.01",)),
     FigureSpec("fig-17", "velocity profiles of the three variants and (e) at x = 1.2 m, t = 2.0 s",
-               scenes=("numerical-flume-3d",), generator="_fig17", pending=ISSUE_4, times_s=(FIG17_TIME_S,),
+               scenes=("numerical-flume-3d",), generator="_fig17", times_s=(FIG17_TIME_S,),
                stations_m=(FIG17_STATION_M,), variants=NUMERICAL_FLUME_VARIANTS, quick=("numerics.d0=0.01",)),
 )
 
@@ -356,7 +354,7 @@ def figures_command(args: argparse.Namespace) -> int:
             continue
         missing = [s for s in spec.scenes if s not in shipped]
         if missing:
-            rows.append((spec.name, "skipped", f"scene {', '.join(missing)} not shipped: {spec.pending}"))
+            rows.append((spec.name, "skipped", f"scene {', '.join(missing)} not shipped (datasets/scenes/)"))
             continue
         t0 = time.perf_counter()
         print(f"figure {spec.name}: {spec.title}", file=sys.stderr, flush=True)
