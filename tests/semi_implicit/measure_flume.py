@@ -1,5 +1,6 @@
-"""Front and bed erosion of the mode-A flume scenes (issue 4), too long for the test suite.
-Prints the numbers quoted in docs/semi-implicit.md, "Flumes in mode A".
+"""Front and bed erosion of the mode-A flume scenes (hirano-flume, generation-flume-2d),
+runs too long for the test suite. Prints the numbers quoted in docs/semi-implicit.md,
+"Flumes in mode A".
 
     python tests/semi_implicit/measure_flume.py hirano-flume [KEY=VALUE ...]
     python tests/semi_implicit/measure_flume.py hirano-flume numerics.d0=0.04 numerics.dt_max=2e-3
