@@ -148,6 +148,9 @@ def test_cases_command_lists_every_case(capsys):
     for name in EXPECTED:
         assert f"{name}:" in out
     assert "rationale:" in out and "known miss:" in out
+    assert "<= 0.1 [experiment]" in out and "calibration collisional_stress.alpha = 30" in out
+    assert re.search(r"thresholds by evidence: experiment \d+, analytic \d+, report \d+, self-consistency \d+, "
+                     r"calibration \d+", out), out
 
 
 def _with_known_miss(record: str, threshold: str = "max = 0.1", tolerance: str = "0.01") -> str:

@@ -268,9 +268,12 @@ def write_report_index(results, out: Path):
 
 
 def cases_command(args: argparse.Namespace) -> int:
-    from datasets.cases import load_registry
+    from collections import Counter
 
-    for case in load_registry():
+    from datasets.cases import Evidence, load_registry
+
+    cases = load_registry()
+    for case in cases:
         print(f"{case.name}: {case.title}")
         if case.expected_runtime:
             print(f"  run time: {case.expected_runtime}")
@@ -294,4 +297,7 @@ def cases_command(args: argparse.Namespace) -> int:
                   f"held out {', '.join(c.held_out)}")
         if case.figures:
             print(f"  figures: {', '.join(f.value for f in case.figures)}")
+    counts = Counter(t.evidence for case in cases for t in case.thresholds.values())
+    print("thresholds by evidence: " + ", ".join(f"{e.value} {counts[e]}" for e in Evidence)
+          + f" ({sum(counts[e] for e in Evidence if e.independent)} independent of the code and the report)")
     return 0
