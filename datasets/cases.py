@@ -321,12 +321,13 @@ class Threshold:
         under = self.min - value if self.min is not None else 0.0
         return max(over, under, 0.0)
 
-    def record(self, resolution: Resolution) -> MissRecord | None:
+    def record(self, resolution: Resolution | None) -> MissRecord | None:
         """The recorded known miss at ``resolution``, if there is one."""
         return None if self.known_miss is None else self.known_miss.records.get(resolution)
 
-    def judge(self, value: float | None, resolution: Resolution) -> Judgement:
-        """PASS / FAIL, or XFAIL / XPASS for a known miss recorded at ``resolution``."""
+    def judge(self, value: float | None, resolution: Resolution | None) -> Judgement:
+        """PASS / FAIL, or XFAIL / XPASS for a known miss recorded at ``resolution``
+        (``None``: no record applies)."""
         record = self.record(resolution)
         if self.passes(value):
             if record is None:

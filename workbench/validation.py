@@ -163,7 +163,8 @@ class MetricOutcome:
     threshold: Threshold | None
     error: str = ""
     detail: dict[str, Any] = field(default_factory=dict)
-    resolution: Resolution = Resolution.DEFAULT  # the resolution whose known-miss record applies
+    # the resolution whose known-miss records apply; None: none apply (runs the case did not ask for)
+    resolution: Resolution | None = Resolution.DEFAULT
 
     @property
     def judgement(self) -> Judgement:
@@ -659,8 +660,9 @@ METRIC_FUNCTIONS = {
 
 
 def compute_metric(metric: Metric, run_file: Path | None, case: Case,
-                   resolution: Resolution = Resolution.DEFAULT) -> MetricOutcome:
-    """The metric's value on ``run_file``, judged with the known-miss record of ``resolution``."""
+                   resolution: Resolution | None = Resolution.DEFAULT) -> MetricOutcome:
+    """The metric's value on ``run_file``, judged with the known-miss record of ``resolution``
+    (``None``: judged against the threshold alone)."""
     from workbench.particles import open_run
 
     threshold = case.thresholds.get(metric.name)
@@ -693,7 +695,9 @@ def validate_case(case: Case, resolution: Resolution, cache_dir: Path, rerun: bo
             if run.name in supplied else obtain_run(case.name, run, resolution, cache_dir, rerun, extra_overrides)
             for run in case.runs]
     by_name = {r.run.name: r for r in runs}
-    metrics = [compute_metric(m, by_name[m.run].path, case, resolution) for m in case.metrics]
+    # the known-miss records are measurements of the case's own runs: not of runs with extra overrides
+    baseline = None if extra_overrides else resolution
+    metrics = [compute_metric(m, by_name[m.run].path, case, baseline) for m in case.metrics]
     result = CaseResult(case, resolution, runs, metrics, code_version(), started)
     if figures:
         draw_case_figures(result)

@@ -140,6 +140,10 @@ def test_a_known_miss_is_a_regression_baseline(workdir, capsys, fixed_code):
     assert "=> case XFAIL" in out
     code, out, _ = _validate(as_recorded, workdir / "as-recorded", capsys, "--strict")
     assert code == 1 and "--strict" in out
+    # with extra overrides the runs are not those the record was measured on: judged plainly
+    code, out, _ = _validate(as_recorded, workdir / "overridden", capsys, "--set", "numerics.courant=0.2")
+    assert code == 1 and "known-miss records not applied" in out
+    assert re.search(r"front_error_max\s+\S+\s+<= 1e-06\s+experiment\s+-\s+FAIL", out), out
 
     worse = _known_miss_case(workdir, 1e-6, 0.5 * value, 0.01 * value, "worse.toml")
     code, out, _ = _validate(worse, workdir / "worse", capsys)

@@ -112,6 +112,9 @@ def validate_command(args: argparse.Namespace) -> int:
     write_summary_json(results, out)
     wall = time.perf_counter() - t0
     print(format_table(results))
+    if args.overrides:
+        print(f"known-miss records not applied: the runs carry --set {' '.join(args.overrides)}, "
+              "so they are not the case's runs the records were measured on")
     failing = [r.case.name for r in results if r.blocks(args.strict)]
     tally = ", ".join(f"{n} {v}" for v in ("PASS", "XFAIL", "XPASS", "FAIL", "ERROR")
                       if (n := sum(r.verdict == v for r in results)))
