@@ -27,16 +27,15 @@ def _advance(sim, t_end, each=None):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("laplacian", [
-    "mean-density",
-    pytest.param("report", marks=pytest.mark.xfail(
-        reason="eq. (9) as printed is borderline: heavy-layer slope measured 1.052 rho g at 2 s with 2 "
-               "Numba threads (outside 5 %), inside 5 % with 1 thread")),
-])
+@pytest.mark.parametrize("laplacian", ["mean-density", "report"])
 def test_two_layer_column_pressure_is_piecewise_linear(laplacian):
-    """Heavy (2650 kg/m3, nu = 1e-2 m2/s) fluid below water, 0.1 m each, d0 = 5 mm, 2 s.
-    Measured (this version, c = 2): slopes lower/upper 1.046/1.021 of rho g (mean-density,
-    the default), 1.052/0.991 (report); spurious interface speed after 2 s 3.4 and 4.0 mm/s."""
+    """Heavy (2650 kg/m3, nu = 1e-2 m2/s) fluid below water, 0.1 m each, d0 = 5 mm: at
+    2 s the least-squares slope -dp/dy in each layer is within 5 % of its rho g, and the
+    fluid particles within 1.5 cm of the interface are slower than 1 % of sqrt(g H) =
+    14 mm/s. Measured (c = 2), the same with 1, 2 and 4 Numba threads: slopes lower/upper
+    0.993/1.009 of rho g, interface speed 2.2 mm/s (mean-density, the default; 60 mm/s at
+    1.5 s); 1.046/1.006 and 2.0 mm/s (report, eq. (9) as printed: the heavy layer 0.4 %
+    inside the 5 %)."""
     sim = Simulation(two_layer_scene(laplacian, 2.0, d0=0.005))
     _advance(sim, 2.0)
     lower, upper = pressure_slopes(sim.state, 0.1, 0.02, 0.2)
