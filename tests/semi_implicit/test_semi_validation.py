@@ -112,7 +112,7 @@ def test_hydrostatic_tank_meets_the_issue_thresholds_from_a_relaxed_start():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 3 acceptance not met from t = 0: the square start lattice "
+@pytest.mark.xfail(strict=True, reason="the at-rest target is not met from t = 0: the square start lattice "
                    "buckles under the hydrostatic load (the first fluid row slides on the wall lattice from "
                    "0.04 s); measured max speed 0.22 m/s in the first second, 0.12 in the second, below "
                    "0.014 m/s only after 5 s (target 0.014 m/s over the whole 10 s)")
