@@ -1,14 +1,11 @@
-"""Shared test helpers: float comparison with stated tolerances, lattices, references."""
+"""Shared test helpers: float comparison with stated tolerances, lattices, neighbour tables."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 
 from solver.run import Probe
 
-REPO = Path(__file__).resolve().parents[1]
-SHARED = REPO.parent / "shared"
 
 
 #: the smallest valid scene: a 2D water block in a box (tests start from it and override)
@@ -62,12 +59,6 @@ def lattice(dimension: int, d0: float, cells: int, jitter: float = 0.0, seed: in
     if dimension == 2:
         grid = np.vstack([grid, np.zeros(grid.shape[1])])
     return np.ascontiguousarray(grid)
-
-
-def martin_moyce() -> np.ndarray:
-    """Martin & Moyce (1952) Table 2 columns T, Z."""
-    path = SHARED / "reference-data" / "martin_moyce_1952_n2-2_front_table2.csv"
-    return np.genfromtxt(path, delimiter=",", comments="#", names=True, usecols=(0, 1))
 
 
 def neighbour_table(pos: np.ndarray, radius: float):
