@@ -49,6 +49,7 @@ import math
 import os
 import subprocess
 import sys
+import textwrap
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -874,7 +875,7 @@ def result_rows(result: CaseResult) -> list[tuple[str, ...]]:
         recorded = "-" if m.recorded is None else _value_text(m.recorded, units)
         note = judgement.note[:160]
         if judgement.verdict is Verdict.INFO and m.metric.description:
-            note = m.metric.description[:160]
+            note = textwrap.shorten(m.metric.description, 160, placeholder=" ...")
         rows.append((m.metric.name, _value_text(m.value, units), thr, evidence, recorded, judgement.verdict.value,
                      note))
     return rows
@@ -928,7 +929,7 @@ def format_table(results: list[CaseResult], notes: bool = True) -> str:
     lines = [fmt.format(*header), "  ".join("-" * w for w in widths)]
     for row in body:
         line = fmt.format(*row[:n]).rstrip()
-        if notes and row[n] and row[n - 1] not in ("PASS", "INFO"):
+        if notes and row[n] and row[n - 1] != "PASS":
             line += f"  ({row[n]})"
         lines.append(line)
     lines.append("")
