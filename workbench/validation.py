@@ -904,7 +904,7 @@ def format_evidence_counts(counts: dict[str, dict[str, int]]) -> str:
         met = sum(counts[e.value]["met"] for e in classes)
         total = sum(counts[e.value]["total"] for e in classes)
         xfail = sum(counts[e.value].get("XFAIL", 0) for e in classes)
-        return f"{label}: {met} of {total} met" + (f" ({xfail} known misses)" if xfail else "")
+        return f"{label}: {met} of {total} met" + (f" ({xfail} known miss{'es' if xfail > 1 else ''})" if xfail else "")
 
     groups = [("independent references (experiment, analytic)", (Evidence.EXPERIMENT, Evidence.ANALYTIC)),
               ("report statements", (Evidence.REPORT,)), ("self-consistency", (Evidence.SELF_CONSISTENCY,)),
