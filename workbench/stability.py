@@ -90,6 +90,7 @@ description = "largest particle speed over the snapshots"
 
 [thresholds.max_speed]
 max = {2.0 * sound_speed!r}
+evidence = "self-consistency"
 rationale = {_quote(_RATIONALE)}
 """
     case = loads_case(toml, where=f"scene {scene}")

@@ -49,7 +49,7 @@ def synthetic_sweep(case):
 
     params = [parse_parameter("numerics.d0=0.04,0.02,0.01"), parse_parameter("scheme.variant=stabilised,report")]
     #   (d0, variant): front_error_max, after_shift, release_delay, wall, particle-steps, error
-    table = {("0.04", "stabilised"): (0.15, 0.09, 0.085, 1.0, 1e5, ""),
+    table = {("0.04", "stabilised"): (0.15, 0.09, 0.11, 1.0, 1e5, ""),
              ("0.04", "report"): (0.20, 0.12, 0.11, 0.9, 1e5, ""),
              ("0.02", "stabilised"): (0.08, 0.05, 0.06, 3.0, 5e5, ""),
              ("0.02", "report"): (0.09, 0.08, 0.07, 2.0, 5e5, ""),
@@ -73,17 +73,15 @@ def test_recommendations_pick_the_cheapest_point_meeting_each_threshold(case):
     from workbench.tradeoff import recommendations
 
     rows = {r.threshold: r for r in recommendations(synthetic_sweep(case), case)}
-    # front_error_max <= 0.1: met by (0.02, stab) 5e5, (0.02, report) 5e5 and (0.01, stab) 3e6;
-    # equal particle-steps: the lower wall time wins; the failed (0.01, report) never counts
-    r = rows["front_error_max <= 0.1"]
-    assert r.settings == "numerics.d0=0.02, scheme.variant=report" and r.meeting == 3 and r.completed == 5
-    r = rows["front_error_max_after_shift <= 0.1"]
-    assert r.settings == "numerics.d0=0.04, scheme.variant=stabilised" and r.meeting == 4
+    # the case's one threshold, front_error_max_release_delay <= 0.1: met by (0.02, stab) 5e5,
+    # (0.02, report) 5e5 and (0.01, stab) 3e6; equal particle-steps: the lower wall time wins;
+    # the failed (0.01, report) never counts; the information metrics get no row
+    assert set(rows) == {"front_error_max_release_delay <= 0.1", "every threshold"}
     r = rows["front_error_max_release_delay <= 0.1"]
-    assert r.settings == "numerics.d0=0.04, scheme.variant=stabilised" and r.meeting == 4
+    assert r.settings == "numerics.d0=0.02, scheme.variant=report" and r.meeting == 3 and r.completed == 5
     r = rows["every threshold"]
     assert r.settings == "numerics.d0=0.02, scheme.variant=report"
-    assert "front_error_max 0.09" in r.value
+    assert "front_error_max_release_delay 0.07" in r.value
 
 
 def test_observed_order_from_a_d0_sweep(case):
@@ -106,9 +104,9 @@ def test_tradeoff_command_writes_figure_json_markdown(case, tmp_path, capsys):
     path = write_sweep(synthetic_sweep(case), tmp_path / "dam-break-2d.nc")
     assert main(["tradeoff", "dam-break-2d", "--sweep", str(path)]) == 0
     out = capsys.readouterr().out
-    assert "front_error_max <= 0.1" in out and "numerics.d0=0.02, scheme.variant=report" in out
+    assert "front_error_max_release_delay <= 0.1" in out and "numerics.d0=0.02, scheme.variant=report" in out
     record = json.loads((tmp_path / "dam-break-2d-tradeoff.json").read_text())
-    assert record["case"] == "dam-break-2d" and len(record["recommendations"]) == 4  # 3 thresholds + all
+    assert record["case"] == "dam-break-2d" and len(record["recommendations"]) == 2  # 1 threshold + all
     assert (tmp_path / "dam-break-2d-tradeoff.png").stat().st_size > 10_000
     assert "| threshold |" in (tmp_path / "dam-break-2d-tradeoff.md").read_text()
     # a sweep of another case is refused
