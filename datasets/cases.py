@@ -3,11 +3,14 @@
 A case is one or more simulation runs (a scene, shipped or beside the case file, with
 overrides per resolution), a reference (experimental data with its origin, an analytic
 solution, or the report's stated numbers), the metrics to compute from the runs and a
-threshold per metric with its rationale. The format is documented in
-``docs/validation.md``; the thresholds are meant to be edited there, never in code.
+threshold per metric with its rationale and evidence class, known misses recorded as
+regression baselines, and the calibrations with their held-out thresholds. The format is
+documented in ``docs/validation.md``; the thresholds are meant to be edited there, never
+in code. The verdict of a value against a threshold (:meth:`Threshold.judge`) is decided
+here too, so that every consumer applies the same rule.
 
 Parsing happens here, once: an unknown key, a wrong type, an unknown metric kind or
-parameter, a threshold without rationale or for an unknown metric raise
+parameter, a threshold without rationale or evidence or for an unknown metric raise
 :class:`CaseError` naming the key, the value and what is allowed. Option strings become
 enums here and nowhere else. This module imports nothing of the project's other
 packages (``datasets`` is the data model); the metric implementations live in
