@@ -21,7 +21,7 @@ from __future__ import annotations
 import enum
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -288,6 +288,11 @@ class KnownMiss:
     tolerance: float
     records: Mapping[Resolution, MissRecord]
 
+    def describe_records(self, how: bool = False) -> str:
+        """``quick 1.265 (2026-12-13), default 1.272 (...)``; with ``how``, each record's command."""
+        return ", ".join(f"{res.value} {rec.value:.4g} ({rec.date}" + (f"; {rec.how}" if how and rec.how else "") + ")"
+                         for res, rec in self.records.items())
+
 
 @dataclass(frozen=True)
 class Judgement:
@@ -551,9 +556,9 @@ def _parse(raw: Mapping[str, Any], where: str, base: Path | None) -> Case:
         if not rationale.strip():
             raise CaseError(f"{where}: 'thresholds.{metric_name}.rationale' is empty; say why this value")
         threshold = Threshold(metric_name, rationale, evidence, hi, lo, source)
-        if miss_raw is not None:
-            threshold = Threshold(metric_name, rationale, evidence, hi, lo, source,
-                                  _known_miss(miss_raw, threshold, f"thresholds.{metric_name}.known_miss", where))
+        if miss_raw is not None:  # the records are checked against the threshold they miss
+            threshold = replace(threshold, known_miss=_known_miss(miss_raw, threshold,
+                                                                  f"thresholds.{metric_name}.known_miss", where))
         thresholds[metric_name] = threshold
     if not thresholds:
         raise CaseError(f"{where}: 'thresholds' is empty; a case needs at least one [thresholds.METRIC] table")

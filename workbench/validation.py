@@ -898,6 +898,16 @@ def evidence_counts(results: list[CaseResult]) -> dict[str, dict[str, int]]:
     return counts
 
 
+def sum_evidence_counts(many: list[dict[str, dict[str, int]]]) -> dict[str, dict[str, int]]:
+    """The sum of several :func:`evidence_counts` (e.g. those kept in a report folder's index)."""
+    total: dict[str, dict[str, int]] = {e.value: {"met": 0, "total": 0} for e in Evidence}
+    for counts in many:
+        for evidence, by_key in counts.items():
+            for key, n in by_key.items():
+                total.setdefault(evidence, {})[key] = total.get(evidence, {}).get(key, 0) + n
+    return total
+
+
 def format_evidence_counts(counts: dict[str, dict[str, int]]) -> str:
     """One line: independent references first, then the report, self-consistency and calibrations."""
     def part(label: str, classes: tuple[Evidence, ...]) -> str:

@@ -163,9 +163,8 @@ def case_page(result):
         if t.source:
             line += f" [source: {t.source}]"
         if t.known_miss:
-            records = "; ".join(f"{res.value} {rec.value:.4g} on {rec.date}" + (f" ({rec.how})" if rec.how else "")
-                                for res, rec in t.known_miss.records.items())
-            line += f" [known miss, tolerance {t.known_miss.tolerance:g}, recorded {records}: {t.known_miss.note}]"
+            line += (f" [known miss, tolerance {t.known_miss.tolerance:g}, recorded "
+                     f"{t.known_miss.describe_records(how=True)}: {t.known_miss.note}]")
         thresholds.append(line)
     calibrations = [f"{c.parameter} = {c.value:g} chosen on {', '.join(c.calibrated_on)}; held out: "
                     f"{', '.join(c.held_out)}; {c.how}" for c in case.calibrations]
@@ -238,7 +237,7 @@ def write_report_index(results, out: Path):
     """``out/index.html``: one line per case validated into ``out`` (this run and earlier
     ones, kept in ``out/index.json``) and the counts by evidence class over them."""
     from reports.html import write_index
-    from workbench.validation import evidence_counts, format_evidence_counts
+    from workbench.validation import evidence_counts, format_evidence_counts, sum_evidence_counts
 
     record = Path(out) / "index.json"
     known: dict[str, dict] = {}
@@ -250,19 +249,14 @@ def write_report_index(results, out: Path):
     for r in results:
         blocking = [m.metric.name for m in r.metrics if m.verdict in ("FAIL", "ERROR", "XPASS")]
         xfail = [m.metric.name for m in r.metrics if m.verdict == "XFAIL"]
+        counts = evidence_counts([r])
         summary = (f"{r.resolution.value}; " + (f"FAIL/XPASS/ERROR: {', '.join(blocking)}; " if blocking else "")
                    + (f"known misses: {', '.join(xfail)}; " if xfail else "")
-                   + f"{format_evidence_counts(evidence_counts([r]))}; {r.started}; code {r.code_version}")
-        known[r.case.name] = {"case": r.case.name, "verdict": r.verdict, "summary": summary,
-                              "counts": evidence_counts([r])}
+                   + f"{format_evidence_counts(counts)}; {r.started}; code {r.code_version}")
+        known[r.case.name] = {"case": r.case.name, "verdict": r.verdict, "summary": summary, "counts": counts}
     record.write_text(json.dumps(list(known.values()), indent=1))
-    total: dict[str, dict[str, int]] = {}
-    for entry in known.values():
-        for evidence, counts in entry["counts"].items():
-            for key, n in counts.items():
-                total.setdefault(evidence, {}).setdefault(key, 0)
-                total[evidence][key] += n
-    metadata = {"thresholds by evidence": format_evidence_counts(total)}
+    metadata = {"thresholds by evidence": format_evidence_counts(sum_evidence_counts(
+        [entry["counts"] for entry in known.values()]))}
     if results:
         metadata["code version"] = results[0].code_version
     entries = sorted((e["case"], e["case"], e["verdict"], e["summary"]) for e in known.values())
@@ -288,8 +282,7 @@ def cases_command(args: argparse.Namespace) -> int:
             t = case.thresholds.get(m.name)
             limit = f"{t.describe()} [{t.evidence.value}]" if t else "(info)"
             if t and t.known_miss:
-                limit += " known miss: " + ", ".join(f"{res.value} {rec.value:.4g} ({rec.date})"
-                                                     for res, rec in t.known_miss.records.items())
+                limit += " known miss: " + t.known_miss.describe_records()
             print(f"  metric {m.name} [{m.kind.value}, {m.units}]: {limit}")
             if args.verbose and t:
                 print(f"      rationale: {t.rationale}")
