@@ -197,7 +197,21 @@ def build_particles(scene: Scene) -> Particles:
         gate=np.concatenate(gate_of),
     )
     _check_no_coincident(particles, d0)
+    if scene.numerics.perturbation_over_d0 > 0.0:
+        perturb_start(particles, scene.numerics.perturbation_over_d0 * d0, scene.numerics.perturbation_seed, dim)
     return particles
+
+
+def perturb_start(particles: Particles, amplitude_m: float, seed: int, dimension: int) -> None:
+    """Displace the start position of every fluid and inflow particle by an independent
+    uniform offset in ``[-amplitude_m, amplitude_m]`` along each axis of the run (seeded).
+
+    Not physics: a run perturbed by a tiny amplitude (e.g. 1e-6 d0) shows how far a result
+    moves under a change of its start state far below the resolution, which bounds what a
+    change of round-off (another summation order, another solver tolerance) can do to it."""
+    flow = np.nonzero((particles.kind == KIND_FLUID) | (particles.kind == KIND_INFLOW))[0]
+    rng = np.random.default_rng(seed)
+    particles.position_m[:dimension, flow] += rng.uniform(-amplitude_m, amplitude_m, (dimension, flow.size))
 
 
 def _check_no_coincident(particles: Particles, d0: float) -> None:

@@ -129,6 +129,8 @@ def _parse_numerics(top: Table, dim: int) -> Numerics:
         idle_walls=num_t.get("idle_walls", bool, True),
         relaxation_time_s=num_t.get("relaxation_time", float, 0.0, minimum=0.0),
         relaxation_damping_time_s=num_t.get("relaxation_damping_time", float, 0.02, exclusive_min=0.0),
+        perturbation_over_d0=num_t.get("perturbation_over_d0", float, 0.0, minimum=0.0, maximum=0.01),
+        perturbation_seed=num_t.get("perturbation_seed", int, 0, minimum=0),
     )
     num_t.finish()
     return numerics

@@ -178,6 +178,8 @@ class Numerics:
     idle_walls: bool = True  # mode B: walls beyond the list radius of every flow particle are not computed
     relaxation_time_s: float = 0.0  # damped settling of the start lattice before t = 0 (solver/run.py)
     relaxation_damping_time_s: float = 0.02  # e-folding time of the velocity damping while relaxing
+    perturbation_over_d0: float = 0.0  # start positions of flow particles displaced by up to this x d0 (solver/geometry.py)
+    perturbation_seed: int = 0
 
     @property
     def re_m(self) -> float:

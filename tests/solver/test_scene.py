@@ -119,3 +119,25 @@ def test_the_fixed_concentration_bound_applies_to_the_explicit_mode_only():
     assert scene.collisional_stress.max_concentration == 0.3
     with pytest.raises(SceneError, match="must be below 'collisional_stress.max_concentration'"):
         load_scene("periodic-incline-stress-2d", ["collisional_stress.max_concentration=0.3"])
+
+
+def test_a_perturbed_start_moves_only_the_flow_particles_by_at_most_its_amplitude():
+    """numerics.perturbation_over_d0: every fluid and inflow particle displaced by a seeded
+    offset of at most that times d0 per axis (none along z in 2D), walls untouched; the
+    same seed gives the same start, another seed another; the default leaves the lattice."""
+    def start(*overrides):
+        return build_particles(load_scene("dam-break-2d", list(overrides)))
+
+    plain = start()
+    d0 = load_scene("dam-break-2d").numerics.d0_m
+    one = start("numerics.perturbation_over_d0=1e-6", "numerics.perturbation_seed=1")
+    moved = np.abs(one.position_m - plain.position_m)
+    fluid = plain.kind == KIND_FLUID
+    assert moved[:2, fluid].max() <= 1e-6 * d0 and (moved[:2, fluid] > 0).mean() > 0.99
+    assert moved[:, ~fluid].max() == 0.0 and moved[2].max() == 0.0
+    again = start("numerics.perturbation_over_d0=1e-6", "numerics.perturbation_seed=1")
+    other = start("numerics.perturbation_over_d0=1e-6", "numerics.perturbation_seed=2")
+    assert np.array_equal(again.position_m, one.position_m)
+    assert not np.array_equal(other.position_m, one.position_m)
+    with pytest.raises(SceneError, match="'numerics.perturbation_over_d0' = 0.1 is out of range: must be <= 0.01"):
+        load_scene("dam-break-2d", ["numerics.perturbation_over_d0=0.1"])
