@@ -26,8 +26,9 @@ Metric definitions (units in the case files; ``d0`` from the run file):
 - ``front_position``: at the snapshot at ``time_s``, the bulk
   (:func:`workbench.analysis.particles.bulk_front_of`), robust or farthest
   (:func:`workbench.analysis.particles.front_of`) front of the particle set with ``x <= max_x_m``, m;
-- ``front_drift``: the range (max - min) of that front over the snapshots of the
-  ``window_s`` before ``time_s``, m (a deposit that stopped: a small drift);
+- ``front_drift``: the largest displacement along x, over the ``window_s`` before
+  ``time_s``, of the particles within 2 d0 behind that front at ``time_s`` (followed by
+  particle id), m (a deposit that stopped: a small drift);
 - ``station_profile``: surface velocity, near-bed velocity (the lowest node with
   particles) or flow depth of :func:`workbench.analysis.gridding.station_profiles` at
   ``station_m``, ``time_s`` (``y_m`` in 3D);
@@ -345,7 +346,15 @@ def _front_at(metric: Metric, run: xr.Dataset, case: Case):
 
 
 def _front_drift(metric: Metric, run: xr.Dataset, case: Case):
-    """Range (max - min) of the front over the snapshots in [time_s - window_s, time_s], m."""
+    """How far the front's particles moved over the ``window_s`` before ``time_s``, m: the
+    particles of the metric's set (``x <= max_x_m``, held bed particles excluded) within
+    2 d0 behind the front at ``time_s``, each one's largest ``|x(t) - x(time_s)|`` over the
+    snapshots of the window, the largest of them. Followed by particle (the run's particle
+    axis is the particle id), because the front itself moves in steps of its 2 d0 bins
+    when one particle creeps across a bin edge."""
+    from datasets.quantities import KIND_FILL, kind_codes
+    from workbench.io.run_file import POSITION_NAMES, run_geometry
+
     p = metric.parameters
     k_end, t_end = _snapshot_near(run, p["time_s"])
     times = run["time"].values[: k_end + 1]
@@ -353,8 +362,19 @@ def _front_drift(metric: Metric, run: xr.Dataset, case: Case):
     if window.size < 2:
         raise ValueError(f"metric {metric.name!r}: fewer than two snapshots in the {p['window_s']:g} s "
                          f"before {t_end:g} s; the run must write more often")
-    fronts = np.array([_front_in(metric, run, int(k)) for k in window])
-    return float(fronts.max() - fronts.min()), {"time_s": times[window], "front_m": fronts}
+    front = _front_in(metric, run, k_end)
+    dim, d0 = run_geometry(run)
+    x = np.asarray(run[POSITION_NAMES[dim][0]].isel(time=window).values, dtype=np.float64)
+    kind = np.asarray(run["kind"].isel(time=k_end).values)
+    kind = np.where(np.isfinite(kind), kind, KIND_FILL) if kind.dtype.kind == "f" else kind
+    end = x[-1]
+    lead = np.isin(kind, kind_codes(p["particles"].kinds)) & np.isfinite(end)
+    lead &= (end <= p["max_x_m"]) & (end >= front - 2.0 * d0)
+    if "held" in run.variables:
+        lead &= np.asarray(run["held"].isel(time=k_end).values) != 1
+    moved = np.abs(x[:, lead] - end[lead])
+    value = float(np.nanmax(moved)) if moved.size else 0.0
+    return value, {"time_s": times[window], "front_m": front, "front_particles": int(lead.sum())}
 
 
 def _station_profile(metric: Metric, run: xr.Dataset, case: Case):

@@ -194,20 +194,40 @@ def test_a_bulk_front_curve_is_rejected():
         loads_case(text)
 
 
-def test_front_drift_is_the_range_of_the_front_over_the_window(case, tmp_path):
-    """A block whose front advances 0.05 m/s until 0.9 s and then rests: over the window
-    0.8-1.0 s the bulk front moved 5 mm (0.8 -> 0.9 s), the moves before 0.8 s not counted."""
+def test_front_drift_follows_the_front_particles_over_the_window(case, tmp_path):
+    """A block stretching along x until 0.9 s and then resting: over the window 0.8-1.0 s
+    the leading particle (lattice x0 = 0.295 m, at x0 (1 + 0.5 t)) moved 0.05 x0; the
+    stretch before 0.8 s not counted."""
     block = lattice(D0, [(0.0, 0.3), (0.0, 5 * D0)])
 
     def positions(t):
         moved = block.copy()
-        moved[:, 0] *= 1.0 + 0.5 * min(t, 0.9)  # the front at 0.3 (1 + 0.5 t)
+        moved[:, 0] *= 1.0 + 0.5 * min(t, 0.9)
         return moved
 
     times = (0.0, 0.4, 0.8, 0.9, 1.0)
     run = _run(tmp_path / "drift.nc", positions, 0.0, times=times)
     drift = compute_metric(metric_named(case, "drift"), run, case)
-    fronts = [bulk_front(positions(t)[:, 0], D0, 2) for t in (0.8, 0.9, 1.0)]
-    assert_close(drift.value, max(fronts) - min(fronts), atol=1e-6, what="front drift over 0.8-1.0 s")
-    whole_run = bulk_front(positions(0.9)[:, 0], D0, 2) - bulk_front(positions(0.0)[:, 0], D0, 2)
-    assert 0.0 < drift.value < 0.5 * whole_run, (drift.value, whole_run)
+    assert_close(drift.value, 0.05 * (0.3 - 0.5 * D0), rtol=1e-5, what="front particles' drift over 0.8-1.0 s")
+
+
+def test_front_drift_does_not_step_when_a_creeping_particle_crosses_a_bin_edge(case, tmp_path):
+    """A deposit at rest but for one particle of its thin tail, which creeps 1 mm over the
+    window into the bin of the next: the bulk front steps by a 2 d0 bin, the drift is the
+    1 mm the particle moved."""
+    block = lattice(D0, [(0.0, 0.3), (0.0, 2 * D0)])
+    # one particle per 2 d0 bin (bins from x = 0.005 m): too thin to count; the middle one
+    # 0.5 mm short of the next bin's edge at 0.345 m
+    tail_x = np.array([0.321, 0.3445, 0.361])
+
+    def positions(t):
+        x = tail_x.copy()
+        x[1] += 1e-3 * max(t - 0.8, 0.0) / 0.2
+        tail = np.column_stack([x, np.full(x.size, 0.5 * D0)])
+        return np.vstack([block, tail])
+
+    fronts = [bulk_front(positions(t)[:, 0], D0, 2) for t in (0.8, 1.0)]
+    assert fronts[1] - fronts[0] > 5.9 * D0  # the bin front steps to the tail's end
+    run = _run(tmp_path / "creep.nc", positions, 0.0, times=(0.0, 0.8, 0.9, 1.0))
+    drift = compute_metric(metric_named(case, "drift"), run, case)
+    assert_close(drift.value, 1e-3, rtol=1e-4, what="drift of the creeping particle")
