@@ -368,11 +368,19 @@ class Threshold:
 
     def judge(self, value: float | None, resolution: Resolution | None) -> Judgement:
         """PASS / FAIL, or XFAIL / XPASS for a known miss recorded at ``resolution``
-        (``None``: no record applies)."""
+        (``None``: no record applies). A known miss whose record misses the threshold by no
+        more than its tolerance is undecided: a value that meets the threshold is an XFAIL
+        too (not an XPASS), one beyond the tolerance a FAIL."""
         record = self.record(resolution)
         if self.passes(value):
             if record is None:
                 return Judgement(Verdict.PASS)
+            if self.shortfall(record.value) <= self.known_miss.tolerance:
+                # a record within its tolerance of the threshold: a value that meets it is
+                # inside the scatter the tolerance allows, no evidence of an improvement
+                return Judgement(Verdict.XFAIL, f"met here, but the record ({record.value:.4g} on {record.date}) "
+                                                f"lies within its tolerance {self.known_miss.tolerance:g} of the "
+                                                f"threshold: undecided at this resolution: {self.known_miss.note}")
             return Judgement(Verdict.XPASS, f"known miss now met (recorded {record.value:.4g} on {record.date}): "
                                             "update the case file")
         if record is None:

@@ -190,6 +190,18 @@ def test_a_two_sided_known_miss_is_judged_by_its_distance_outside_the_range():
     assert threshold.judge(0.40, Resolution.QUICK).verdict.value == "FAIL"
 
 
+def test_a_known_miss_recorded_within_its_tolerance_of_the_threshold_is_undecided():
+    """A record 0.005 past the threshold with a tolerance of 0.02 (the measured scatter):
+    a value that meets the threshold is within that scatter, an XFAIL saying so, not an
+    XPASS asking for the case file to be updated; one beyond the tolerance still fails."""
+    text = _with_known_miss('quick = { value = 0.105, date = "2026-12-20" }', tolerance="0.02")
+    threshold = loads_case(text).thresholds["front_error_max"]
+    met = threshold.judge(0.09, Resolution.QUICK)
+    assert met.verdict.value == "XFAIL" and "undecided" in met.note
+    assert threshold.judge(0.12, Resolution.QUICK).verdict.value == "XFAIL"
+    assert threshold.judge(0.13, Resolution.QUICK).verdict.value == "FAIL"
+
+
 @pytest.mark.parametrize("record, tolerance, message", [
     ('quick = { value = 0.05, date = "2026-12-18" }', "0.01", r"'thresholds.front_error_max.known_miss.quick.value' = 0.05 meets <= 0.1"),
     ('quick = { value = 0.2, date = "18.12.2026" }', "0.01", r"'thresholds.front_error_max.known_miss.quick.date' = '18.12.2026' must be an ISO date"),
