@@ -372,8 +372,7 @@ def _front_drift(metric: Metric, run: xr.Dataset, case: Case):
     lead &= (end <= p["max_x_m"]) & (end >= front - 2.0 * d0)
     if "held" in run.variables:
         lead &= np.asarray(run["held"].isel(time=k_end).values) != 1
-    moved = np.abs(x[:, lead] - end[lead])
-    value = float(np.nanmax(moved)) if moved.size else 0.0
+    value = float(np.nanmax(np.abs(x[:, lead] - end[lead])))  # lead holds the front's own bin
     return value, {"time_s": times[window], "front_m": front, "front_particles": int(lead.sum())}
 
 
