@@ -66,7 +66,7 @@ def spread_of(members: list[dict]) -> dict:
             "range": (max(finite) - min(finite)) if len(finite) == len(values) else None,
             # whether the threshold holds (the perturbed members are judged without the known
             # misses' records, which apply to the case's own runs only)
-            "met": [None if r.get("threshold") in (None, "(info)") else r.get("verdict") in ("PASS", "XPASS")
+            "met": [None if r.get("threshold") is None else r.get("verdict") in ("PASS", "XPASS")
                     for r in rows],
         }
         result[name]["met_stable"] = len(set(result[name]["met"])) == 1

@@ -100,15 +100,21 @@ def velocity_fields(dimension: int) -> tuple[str, ...]:
     return ("u", "v", "w") if dimension == 3 else ("u", "w")
 
 
+def snapshot_kinds(one: xr.Dataset) -> np.ndarray:
+    """The int8 kind per particle slot of one snapshot (``run.isel(time=k)``),
+    ``KIND_FILL`` where no particle exists."""
+    kind = np.asarray(one["kind"].values)
+    if kind.dtype.kind == "f":  # xarray decodes the int8 _FillValue to NaN
+        kind = np.where(np.isfinite(kind), kind, KIND_FILL)
+    return kind.astype(np.int8)
+
+
 def snapshot(run: xr.Dataset, index: int, fields: Sequence[str] | None = None) -> Snapshot:
     """Existing particles of snapshot ``index``; ``fields`` are data-model names
     (default: every field the run holds)."""
     dim, d0 = run_geometry(run)
     one = run.isel(time=index)
-    kind = np.asarray(one["kind"].values)
-    if kind.dtype.kind == "f":  # xarray decodes the int8 _FillValue to NaN
-        kind = np.where(np.isfinite(kind), kind, KIND_FILL)
-    kind = kind.astype(np.int8)
+    kind = snapshot_kinds(one)
     names = POSITION_NAMES[dim]
     raw = [np.asarray(one[n].values, dtype=np.float64) for n in names]
     exists = (kind != KIND_FILL) & np.all(np.isfinite(np.stack(raw)), axis=0)

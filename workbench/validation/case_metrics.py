@@ -352,7 +352,8 @@ def _front_drift(metric: Metric, run: xr.Dataset, case: Case):
     snapshots of the window, the largest of them. Followed by particle (the run's particle
     axis is the particle id), because the front itself moves in steps of its 2 d0 bins
     when one particle creeps across a bin edge."""
-    from datasets.quantities import KIND_FILL, kind_codes
+    from datasets.quantities import kind_codes
+    from workbench.analysis.particles import snapshot_kinds
     from workbench.io.run_file import POSITION_NAMES, run_geometry
 
     p = metric.parameters
@@ -365,8 +366,7 @@ def _front_drift(metric: Metric, run: xr.Dataset, case: Case):
     front = _front_in(metric, run, k_end)
     dim, d0 = run_geometry(run)
     x = np.asarray(run[POSITION_NAMES[dim][0]].isel(time=window).values, dtype=np.float64)
-    kind = np.asarray(run["kind"].isel(time=k_end).values)
-    kind = np.where(np.isfinite(kind), kind, KIND_FILL) if kind.dtype.kind == "f" else kind
+    kind = snapshot_kinds(run.isel(time=k_end))
     end = x[-1]
     lead = np.isin(kind, kind_codes(p["particles"].kinds)) & np.isfinite(end)
     lead &= (end <= p["max_x_m"]) & (end >= front - 2.0 * d0)
