@@ -1,5 +1,6 @@
 """Numba kernels, all compiled with one set of flags (:data:`jit`, :data:`jit_serial`;
-:data:`jit_inline` for the small helpers inlined into the pair loops).
+:data:`jit_inline` for the small helpers inlined into the pair loops) and cached under
+:data:`CACHE_DIR`, one directory per version of these sources.
 
 Kernels are module-level functions over arrays and scalars that write into arrays the
 caller provides: no dicts, no jitclasses, no I/O, no allocation in hot loops. Positions
@@ -8,14 +9,62 @@ Neighbour lists are fixed-width ``(N, max_neighbours)`` int32 tables with a coun
 particle. Every kernel has a slow numpy reference in ``tests/solver``. Pair kernels take a
 trailing ``period`` (see :func:`pair_offset`) for periodic boundaries.
 """
+import hashlib
+import os
+from pathlib import Path
+
+import numba
 import numpy as np
 from numba import njit
 
-# fastmath without 'nnan'/'ninf' so that NaN and inf still propagate and are detected.
-_FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+# fastmath without 'nnan'/'ninf' so that NaN and inf still propagate and are detected, and
+# without 'reassoc': with it, a parallel kernel (or a serial helper it calls) compiled in
+# the process and the same kernel loaded from Numba's on-disk cache reassociated its sums
+# and products differently, 1-ulp differences that a flow amplifies, so that a process that
+# compiled a kernel gave other values than one that loaded it
+# (tests/solver/test_compile_independence.py; docs/solver.md, "Facts behind the code").
+_FASTMATH = {"nsz", "arcp", "contract", "afn"}
 
-jit = njit(cache=True, parallel=True, fastmath=_FASTMATH, error_model="numpy", nogil=True)
-jit_serial = njit(cache=True, parallel=False, fastmath=_FASTMATH, error_model="numpy", nogil=True)
+
+def sources_fingerprint() -> str:
+    """sha256 (16 hex digits) of this package's sources. Numba's on-disk cache checks only
+    the file a kernel is defined in, not the helpers inlined into it from other files nor
+    the flags set here; the kernels are therefore cached in a directory of their own per
+    fingerprint (:data:`CACHE_DIR`), so that an edit of any kernel source recompiles them all."""
+    digest = hashlib.sha256()
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+#: where the compiled kernels are kept: ``$NUMBA_CACHE_DIR`` (or the user's cache,
+#: ``$XDG_CACHE_HOME`` or ``~/.cache``, under ``mps-debris-workbench``) / ``solver-kernels-<fingerprint>``
+CACHE_DIR = os.path.join(os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
+    os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "mps-debris-workbench"),
+    f"solver-kernels-{sources_fingerprint()}")
+
+
+def _cached_njit(**flags):
+    """``njit(**flags)`` whose dispatchers keep their compiled code under :data:`CACHE_DIR`
+    (Numba falls back to its own locations where that directory cannot be created)."""
+    compile_with = njit(**flags)
+
+    def decorate(func):
+        dispatcher = compile_with(func)
+        saved = numba.config.CACHE_DIR
+        numba.config.CACHE_DIR = CACHE_DIR
+        try:
+            dispatcher.enable_caching()
+        finally:
+            numba.config.CACHE_DIR = saved
+        return dispatcher
+
+    return decorate
+
+
+jit = _cached_njit(parallel=True, fastmath=_FASTMATH, error_model="numpy", nogil=True)
+jit_serial = _cached_njit(parallel=False, fastmath=_FASTMATH, error_model="numpy", nogil=True)
 #: inlined at the call (Numba IR), so the caller's code is that of the body written in place
 jit_inline = njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
 

@@ -4,19 +4,19 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, prange
+from numba import prange
 
-from solver.kernels import _FASTMATH, jit
+from solver.kernels import jit, jit_inline
 
 
-@njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
+@jit_inline
 def _resistance(density, i, b, gravity_normal, tan_friction, cohesion_over_d0, pore_density):
     """Coulomb resistance per unit d0 (Pa/m) of particle ``i`` of bed ``b``:
     ``tan(phi) rho' g_n + cohesion / d0``."""
     return tan_friction[b] * (density[i] - pore_density[b]) * gravity_normal + cohesion_over_d0[b]
 
 
-@njit(inline="always", fastmath=_FASTMATH, error_model="numpy")
+@jit_inline
 def _drive_and_resist(acceleration, density, i, b, dimension, gravity_parallel_x, gravity_parallel_y,
                       gravity_normal, tan_friction, cohesion_over_d0, pore_density):
     """Driving bed-parallel stress and Coulomb resistance per unit d0 (Pa/m) of particle

@@ -41,9 +41,9 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, prange
+from numba import prange
 
-from solver.kernels import _FASTMATH, jit, jit_serial, pair_offset
+from solver.kernels import jit, jit_serial, pair_offset
 from solver.kernels.weight import weight
 
 PPE_MEAN_DENSITY = 0
@@ -68,7 +68,7 @@ def row_lengths(pos, n, table, count, re, unknown, dirichlet, out):
         out[i] = k
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+@jit_serial
 def pair_coefficient(r, re, rho_i, rho_j, coefficient, c_print, variant):
     """``a_ij`` of the module docstring (``coefficient = c/n0``)."""
     base = re / (r * r * r)

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, prange
+from numba import prange
 
-from solver.kernels import _FASTMATH, jit, jit_inline, pair_offset
+from solver.kernels import jit, jit_inline, jit_serial, pair_offset
 from solver.kernels.weight import weight
 
 G0_RATIO_CAP = 0.99
@@ -23,7 +23,7 @@ TEMPERATURE_KINETIC = 1
 TEMPERATURE_EQUILIBRIUM = 2
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+@jit_serial
 def radial_distribution(concentration, max_concentration):
     """Eq. (11) with ``C/C*`` capped at ``G0_RATIO_CAP`` (and at 0 below)."""
     ratio = concentration / max_concentration
@@ -34,7 +34,7 @@ def radial_distribution(concentration, max_concentration):
     return 1.0 / (1.0 - ratio ** (1.0 / 3.0))
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+@jit_serial
 def collisional_viscosity(temperature, concentration, max_concentration, grain_density,
                           grain_diameter, restitution, alpha):
     """Shear part of eq. (19) as a dynamic viscosity, Pa s (for T in m^2/s^2)."""
@@ -154,7 +154,7 @@ FRICTION_MU_I = 0
 FRICTION_SKELETON = 1
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+@jit_serial
 def friction_coefficient(model, shear_rate, pressure, mu_s, mu_2, i0, grain_diameter, grain_density):
     """``mu_eff``: ``mu(I) = mu_s + (mu_2 - mu_s) I / (I0 + I)`` with
     ``I = gamma_dot d / sqrt(p / rho_grain)`` (``mu_s`` at ``I = 0``, ``mu_2`` where
@@ -167,7 +167,7 @@ def friction_coefficient(model, shear_rate, pressure, mu_s, mu_2, i0, grain_diam
     return mu_s + (mu_2 - mu_s) * inertial / (i0 + inertial)
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+@jit_serial
 def skeleton_share(concentration, threshold_concentration, max_concentration):
     """The skeleton's share of the pressure, ``((C - C3)/(C* - C3))^(1/5)`` for
     ``C3 < C`` (1 from ``C*`` on), 0 below ``C3``."""

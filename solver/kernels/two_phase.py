@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import math
 
-from numba import njit, prange
+from numba import prange
 
-from solver.kernels import _FASTMATH, jit, pair_offset
+from solver.kernels import jit, jit_serial, pair_offset
 from solver.kernels.stress import collisional_viscosity
 from solver.kernels.weight import weight
 
@@ -52,7 +52,7 @@ def concentration(pos, n, table, count, re, max_concentration, solid, moving, ta
             out[i] = max_concentration if solid[i] else 0.0
 
 
-@njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+@jit_serial
 def drag_coefficient(reynolds):
     """Schiller & Naumann (1933) sphere drag, 0.44 above Re = 1000."""
     if reynolds <= 0.0:

@@ -46,9 +46,9 @@ def register(subparsers) -> None:
                    help="extra scene override for every run, after the case's own (repeatable; shown in the report)")
     p.add_argument("--workers", type=int, default=1, metavar="N",
                    help="obtain the runs of all selected cases first on N one-thread worker processes, the "
-                        "largest first (default 1: each case's runs in turn, on all Numba threads); the "
-                        "solver's results do not depend on the thread count, but a run after larger runs on a "
-                        "worker has been seen to differ within the metrics' scatter (docs/validation.md)")
+                        "largest first (default 1: each case's runs in turn, on all Numba threads); the same "
+                        "values, the solver's results depending neither on the thread count nor on the "
+                        "process (docs/validation.md)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures (faster)")
     p.add_argument("--strict", action="store_true", help="exit 1 on a known miss (XFAIL) too")
     p.add_argument("--run", dest="supplied", action="append", default=[], metavar="NAME=FILE",
