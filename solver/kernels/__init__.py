@@ -38,11 +38,17 @@ def sources_fingerprint() -> str:
     return digest.hexdigest()[:16]
 
 
-#: where the compiled kernels are kept: ``$NUMBA_CACHE_DIR`` (or the user's cache,
-#: ``$XDG_CACHE_HOME`` or ``~/.cache``, under ``mps-debris-workbench``) / ``solver-kernels-<fingerprint>``
-CACHE_DIR = os.path.join(os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
-    os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "mps-debris-workbench"),
-    f"solver-kernels-{sources_fingerprint()}")
+def _cache_root() -> str:
+    """``$NUMBA_CACHE_DIR``, else ``mps-debris-workbench`` in the user's cache
+    (``$XDG_CACHE_HOME`` or ``~/.cache``)."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return os.environ["NUMBA_CACHE_DIR"]
+    user_cache = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(user_cache, "mps-debris-workbench")
+
+
+#: where the compiled kernels are kept: ``<cache root>/solver-kernels-<fingerprint>``
+CACHE_DIR = os.path.join(_cache_root(), f"solver-kernels-{sources_fingerprint()}")
 
 
 def _cached_njit(**flags):
