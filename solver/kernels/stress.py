@@ -7,6 +7,9 @@ Only the shear part acts: an effective dynamic viscosity
 kinetic-theory temperature in m^2/s^2), with the radial distribution function
 ``g0 = (1 - (C/C*)^(1/3))^-1`` (eq. 11). ``C/C*`` is capped at :data:`G0_RATIO_CAP` so that
 ``g0`` stays finite (at most about 300) when a local concentration reaches ``C*``.
+
+The frictional (quasi-static) stress, ``mu_eff p_eff`` as a viscosity, and the pore water's
+hydrostatic pressure it takes off the particle pressure, for both modes.
 """
 from __future__ import annotations
 
@@ -174,20 +177,27 @@ def skeleton_share(concentration, threshold_concentration, max_concentration):
 
 
 @jit
-def frictional_viscosity(vel, pos, pressure, rho, concentration, n, table, count, re, grad_coefficient, partner,
-                         targets, model, mu_s, mu_2, i0, grain_diameter, grain_density, threshold_concentration,
-                         max_concentration, regularisation_rate, max_viscosity, out, period=None):
+def frictional_viscosity(vel, pos, pressure, pore_pressure, rho, concentration, n, table, count, re,
+                         grad_coefficient, partner, targets, moving, model, mu_s, mu_2, i0, grain_diameter,
+                         grain_density, threshold_concentration, max_concentration, regularisation_rate, max_viscosity,
+                         out, period=None):
     """``out_i += min(mu_eff p_eff / (rho_i sqrt(|gamma_dot|^2 + lambda^2)), nu_max)`` for the
-    ``targets``, m^2/s: the frictional stress ``tau = mu_eff p_eff`` as a kinematic viscosity,
-    regularised at rest by the rate ``lambda`` (``regularisation_rate``) and capped.
-    ``p_eff = max(p_i, 0)``, times :func:`skeleton_share` of ``concentration[i]`` (or of
-    ``concentration[0]`` when the array holds one value) for the skeleton stress."""
+    ``targets`` that are ``moving``, m^2/s: the frictional stress ``tau = mu_eff p_eff`` as a
+    kinematic viscosity, regularised at rest by the rate ``lambda`` (``regularisation_rate``)
+    and capped. A particle a movable bed holds is bed, not flow: it keeps its own viscosity,
+    so that a flow over the bed does not take, through the pairwise mean viscosity, the
+    capped viscosity of a material at rest.
+    ``p_eff = max(p_i - p_pore,i, 0)`` with ``p_pore`` from ``pore_pressure`` (Pa; one value
+    for every particle when the array holds one), times :func:`skeleton_share` of
+    ``concentration[i]`` (or of ``concentration[0]`` when the array holds one value) for the
+    skeleton stress."""
     one_value = concentration.size == 1
+    one_pore = pore_pressure.size == 1
     lam2 = regularisation_rate * regularisation_rate
     for i in prange(n):
-        if not targets[i]:
+        if not (targets[i] and moving[i]):
             continue
-        p = pressure[i]
+        p = pressure[i] - (pore_pressure[0] if one_pore else pore_pressure[i])
         if p <= 0.0:
             continue
         g2 = strain_rate_squared(vel, pos, i, table, count, re, grad_coefficient, partner, period)
@@ -197,3 +207,26 @@ def frictional_viscosity(vel, pos, pressure, rho, concentration, n, table, count
         mu = friction_coefficient(model, math.sqrt(g2), p, mu_s, mu_2, i0, grain_diameter, grain_density)
         nu = mu * p / (rho[i] * math.sqrt(g2 + lam2))
         out[i] += nu if nu < max_viscosity else max_viscosity
+
+
+@jit_serial
+def hydrostatic_pore_pressure(height, order, column, gap, pore_density, gravity_normal, out):
+    """The pore water's hydrostatic pressure ``rho_pore g_n (h_top - h_k)`` (Pa) of each
+    particle ``k`` of ``height`` (m, along the scene's up axis), ``order`` sorting them by
+    ``column`` and, within a column, by height. ``h_top`` is the top of the particle's stack:
+    each column is walked down from its highest particle, and a gap of more than ``gap`` (m)
+    between consecutive heights starts a new stack, so that a splash above a surface does not
+    load the flow below it."""
+    k = order.size - 1
+    while k >= 0:
+        first = order[k]
+        c = column[first]
+        top = height[first]
+        below = top
+        while k >= 0 and column[order[k]] == c:
+            j = order[k]
+            if below - height[j] > gap:
+                top = height[j]
+            out[j] = pore_density * gravity_normal * (top - height[j])
+            below = height[j]
+            k -= 1

@@ -9,8 +9,10 @@
 
 Both add ``min(mu_eff p_eff / (rho sqrt(|gamma_dot|^2 + lambda^2)), nu_max)`` to the
 viscosity of their particles (one kernel, :func:`solver.kernels.stress.frictional_viscosity`):
-the fluid particles of the explicit mode's mixture, the solid particles of mode A. ``p`` is
-the particle pressure of the last step, clipped at 0 (0 at the free surface). At rest the
+the fluid particles of the explicit mode's mixture, the solid particles of mode A. ``p_eff``
+is the particle pressure of the last step less the pore fluid's hydrostatic pressure
+(:meth:`_Friction.pore_pressure`; ``pore_fluid_density``: by default mode A's liquid and 0,
+the whole pressure, in mode B), clipped at 0 (0 at the free surface). At rest the
 viscosity is ``mu p / (rho lambda)`` (or ``nu_max``): a material below its yield creeps at a
 shear rate of about ``lambda tan(slope) / mu_s``.
 
@@ -46,10 +48,20 @@ VISCOUS_MAX_ITERATIONS = 500
 JACOBI_MAX_ITERATIONS = 200
 
 
+#: width of the columns in which the pore pressure's stacks are found, in d0: two particles
+#: of a lattice layer per column, so that a disordered flow leaves no false gaps
+PORE_COLUMN_WIDTH_OVER_D0 = 2.0
+_NO_PORE_PRESSURE = np.zeros(1)
+
+
 @dataclass(frozen=True)
 class _Friction:
     parameters: FrictionalStress
     solids_only: bool = False  # mode A: the solid phase carries the skeleton
+    #: m/s^2, gravity along the scene's down axis (y in 2D): with
+    #: ``parameters.pore_fluid_density_kg_per_m3``, the pore water's hydrostatic pressure
+    gravity_normal_m_per_s2: float = 0.0
+    _work: dict = field(default_factory=dict, compare=False, repr=False)
 
     model_code = stress_kernels.FRICTION_MU_I
 
@@ -61,12 +73,43 @@ class _Friction:
         else:
             concentration = np.array([p.concentration])
         stress_kernels.frictional_viscosity(
-            state.velocity, state.position, state.pressure, state.density, concentration, state.n_active,
+            state.velocity, state.position, state.pressure, self.pore_pressure(state, constants), state.density,
+            concentration, state.n_active,
             neighbours.table, neighbours.count, constants.re_m, constants.dimension / constants.n0,
-            state.viscous_partner, targets, self.model_code, p.friction_coefficient_static(), p.mu_2, p.i0,
-            p.grain_diameter_m, p.grain_density_kg_per_m3, p.threshold_concentration, p.max_concentration,
+            state.viscous_partner, targets, state.is_moving, self.model_code, p.friction_coefficient_static(),
+            p.mu_2, p.i0, p.grain_diameter_m, p.grain_density_kg_per_m3, p.threshold_concentration, p.max_concentration,
             p.regularisation_shear_rate_per_s, p.max_viscosity_m2_per_s, state.viscosity, neighbours.period,
         )
+
+    def pore_pressure(self, state: ParticleState, constants: MpsConstants) -> np.ndarray:
+        """Pa: the hydrostatic pressure of the pore water at each particle, under the top of
+        its stack of fluid and solid particles in columns of ``PORE_COLUMN_WIDTH_OVER_D0`` d0
+        across the scene's up axis (:func:`solver.kernels.stress.hydrostatic_pore_pressure`),
+        gaps wider than ``re`` ending a stack; one 0 for a dry skeleton."""
+        rho_pore = self.parameters.pore_fluid_density_kg_per_m3
+        if rho_pore == 0.0 or self.gravity_normal_m_per_s2 == 0.0:
+            return _NO_PORE_PRESSURE
+        n = state.n_active
+        if self._work.get("capacity", 0) < state.capacity:
+            self._work.update(capacity=state.capacity, pore=np.zeros(state.capacity))
+        pore = self._work["pore"]
+        pore[:n] = 0.0
+        members = np.flatnonzero(state.is_fluid[:n])
+        up = constants.dimension - 1
+        height = state.position[up, members]
+        width = PORE_COLUMN_WIDTH_OVER_D0 * constants.d0_m
+        column = np.floor(state.position[0, members] / width).astype(np.int64)
+        if up == 2:  # 3D: columns over the (x, y) plane, numbered row by row
+            row = np.floor(state.position[1, members] / width).astype(np.int64)
+            if members.size:
+                row -= row.min()
+                column = (column - column.min()) * (int(row.max()) + 1) + row
+        order = np.lexsort((height, column))
+        values = np.empty(members.size)
+        stress_kernels.hydrostatic_pore_pressure(height, order, column, constants.re_m, rho_pore,
+                                                    self.gravity_normal_m_per_s2, values)
+        pore[members] = values
+        return pore
 
 
 @dataclass(frozen=True)
@@ -83,11 +126,14 @@ class TakahashiTsujimoto1997SkeletonStress(_Friction):
     model_code = stress_kernels.FRICTION_SKELETON
 
 
-def friction_term(parameters: FrictionalStress, solids_only: bool) -> _Friction:
-    """The frictional term of ``parameters.model``."""
+def friction_term(parameters: FrictionalStress, solids_only: bool, gravity, dimension: int) -> _Friction:
+    """The frictional term of ``parameters.model``; the component of ``gravity`` (the physics
+    set's term, or None) down the scene's up axis (the last of ``dimension``) loads the pore
+    fluid."""
     kind = (JopForterrePouliquen2006MuI if parameters.model is FrictionModel.MU_I
             else TakahashiTsujimoto1997SkeletonStress)
-    return kind(parameters, solids_only)
+    down = -gravity.vector_m_per_s2[dimension - 1] if gravity is not None else 0.0
+    return kind(parameters, solids_only, down)
 
 
 @dataclass

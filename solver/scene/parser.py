@@ -239,22 +239,27 @@ def _parse_frictional_stress(top: Table, physics: Physics, mode: Mode, materials
     """``[frictional_stress]``, read when the term is on or the table is given; refused
     when its parameters contradict one another or no material can carry it. With the
     collisional stress on too, the mixture's concentration (mode B) and ``C*`` are the
-    collisional stress's: given again, they must be the same."""
+    collisional stress's: given again, they must be the same. In mode A ``C*`` is always
+    ``collisional_stress.max_concentration``, which scales the solid phase's concentration
+    ``C_i`` (a packed region has ``C = C*``)."""
     fs_t = top.table("frictional_stress")
     friction = None
     if physics.frictional_stress or fs_t.data:
         d = FrictionalStress()  # the defaults
-        if stress is not None and physics.collisional_stress:
-            shared = {"max_concentration": stress.max_concentration}
-            if mode is Mode.EXPLICIT:
-                shared["concentration"] = stress.concentration
-            for key, value in shared.items():
-                given = fs_t.data.get(key)
-                if given is not None and isinstance(given, (int, float)) and abs(float(given) - value) > 1e-12:
-                    raise SceneError(
-                        f"'frictional_stress.{key}' = {given!r} differs from 'collisional_stress.{key}' = {value!r}: "
-                        "both terms describe the same mixture; give it once (in [collisional_stress]) or the same")
-            d = replace(d, **shared)
+        shared = {}
+        if mode is Mode.SEMI_IMPLICIT:
+            shared["max_concentration"] = (stress or CollisionalStress()).max_concentration
+        elif stress is not None and physics.collisional_stress:
+            shared = {"max_concentration": stress.max_concentration, "concentration": stress.concentration}
+        for key, value in shared.items():
+            given = fs_t.data.get(key)
+            if given is not None and isinstance(given, (int, float)) and abs(float(given) - value) > 1e-12:
+                why = ("it scales the solid phase's concentration C_i" if mode is Mode.SEMI_IMPLICIT
+                       else "both terms describe the same mixture")
+                raise SceneError(
+                    f"'frictional_stress.{key}' = {given!r} differs from 'collisional_stress.{key}' = {value!r}: "
+                    f"{why}; give it once (in [collisional_stress]) or the same")
+        d = replace(d, **shared)
         friction = FrictionalStress(
             model=fs_t.choice("model", FrictionModel, d.model),
             mu_s=fs_t.get("mu_s", float, d.mu_s, exclusive_min=0.0),
@@ -272,10 +277,20 @@ def _parse_frictional_stress(top: Table, physics: Physics, mode: Mode, materials
             regularisation_shear_rate_per_s=fs_t.get("regularisation_shear_rate", float,
                                                      d.regularisation_shear_rate_per_s, exclusive_min=0.0),
             max_viscosity_m2_per_s=fs_t.get("max_viscosity", float, d.max_viscosity_m2_per_s, exclusive_min=0.0),
+            pore_fluid_density_kg_per_m3=_pore_fluid_density(fs_t, mode, materials),
         )
         _check_friction(friction, mode, materials)
     fs_t.finish()
     return friction
+
+
+def _pore_fluid_density(fs_t: Table, mode: Mode, materials: Mapping[str, Material]) -> float:
+    """``frictional_stress.pore_fluid_density``, kg/m3. Mode A: by default the density of the
+    scene's first liquid (a saturated skeleton), 0 without one (dry). Mode B: by default 0,
+    the mixture's particle pressure; given, the mixture is saturated with that pore fluid."""
+    liquids = [m for m in materials.values() if m.phase is Phase.LIQUID]
+    default = liquids[0].density_kg_per_m3 if liquids and mode is Mode.SEMI_IMPLICIT else 0.0
+    return fs_t.get("pore_fluid_density", float, default, minimum=0.0)
 
 
 def _check_friction(friction: FrictionalStress, mode: Mode, materials: Mapping[str, Material]) -> None:

@@ -300,6 +300,9 @@ class FrictionalStress:
     ``I = gamma_dot d / sqrt(p / rho_grain)``, ``p_eff = p``.
     ``takahashi-tsujimoto-1997``: ``mu_eff = tan(phi)``, ``p_eff = p ((C - C3)/(C* - C3))^(1/5)``
     for ``C > C3`` (the skeleton's share of the pressure), 0 below.
+    ``p`` is the effective pressure, the particle pressure less the pore fluid's hydrostatic
+    pressure (``pore_fluid_density_kg_per_m3``: by default the liquid's in mode A, 0 in
+    mode B, where the mixture's particle pressure is then used whole).
     """
 
     model: FrictionModel = FrictionModel.MU_I
@@ -314,6 +317,9 @@ class FrictionalStress:
     concentration: float = 0.55  # C of the explicit mode's mixture (one value per scene)
     regularisation_shear_rate_per_s: float = 1.0e-3  # lambda: the static limit's rate
     max_viscosity_m2_per_s: float = 100.0
+    # the density of the fluid in the skeleton's pores (mode A's solid phase, mode B's
+    # mixture), whose hydrostatic pressure is taken off the particle pressure; 0: dry
+    pore_fluid_density_kg_per_m3: float = 0.0
 
     def friction_coefficient_static(self) -> float:
         """The friction of the material at rest: ``mu_s`` or ``tan(phi)``."""

@@ -12,9 +12,11 @@ import pytest
 from helpers import MINIMAL_SCENE, assert_close, interior_index, lattice, neighbour_table
 from solver.kernels import stress as k
 from solver.lattice import mps_constants
+from solver.run import Simulation
 from solver.scene import FrictionModel, SceneError, load_scene, loads_scene
 
 MU_S, MU_2, I0, D, RHO_GRAIN = 0.382, 0.644, 0.279, 1.0e-3, 2500.0
+NO_PORE_PRESSURE = np.zeros(1)
 
 
 def mu_of_i_reference(shear_rate, pressure):
@@ -65,8 +67,8 @@ def test_frictional_viscosity_of_a_simple_shear(dimension, model):
     ones = np.ones(n, np.uint8)
     out = np.zeros(n)
     conc = np.array([0.58])
-    k.frictional_viscosity(vel, pos, pressure, rho, conc, n, table, count, c.re_m, dimension / c.n0, ones, ones,
-                           model, MU_S, MU_2, I0, D, RHO_GRAIN, 0.5, 0.6, lam, cap, out)
+    k.frictional_viscosity(vel, pos, pressure, NO_PORE_PRESSURE, rho, conc, n, table, count, c.re_m, dimension / c.n0,
+                           ones, ones, ones, model, MU_S, MU_2, I0, D, RHO_GRAIN, 0.5, 0.6, lam, cap, out)
     i = interior_index(pos, dimension)
     p_eff = 800.0 * (k.skeleton_share(0.58, 0.5, 0.6) if model == k.FRICTION_SKELETON else 1.0)
     mu = mu_of_i_reference(rate, p_eff) if model == k.FRICTION_MU_I else MU_S
@@ -82,11 +84,132 @@ def test_frictional_viscosity_is_capped_at_rest_and_zero_without_pressure():
     ones = np.ones(n, np.uint8)
     pressure = np.where(np.arange(n) % 2 == 0, 1000.0, -5.0)
     out = np.zeros(n)
-    k.frictional_viscosity(vel, pos, pressure, np.full(n, 1500.0), np.array([0.55]), n, table, count, c.re_m,
-                           2 / c.n0, ones, ones, k.FRICTION_MU_I, MU_S, MU_2, I0, D, RHO_GRAIN, 0.5, 0.6,
-                           1e-2, 7.0, out)
+    k.frictional_viscosity(vel, pos, pressure, NO_PORE_PRESSURE, np.full(n, 1500.0), np.array([0.55]), n, table,
+                           count, c.re_m, 2 / c.n0, ones, ones, ones, k.FRICTION_MU_I, MU_S, MU_2, I0, D, RHO_GRAIN,
+                           0.5, 0.6, 1e-2, 7.0, out)
     assert np.all(out[::2] == 7.0)  # mu_s p / (rho lambda) = 25 m^2/s: capped
     assert np.all(out[1::2] == 0.0)  # negative pressure: no friction
+
+
+def test_the_friction_acts_on_the_pressure_less_the_pore_pressure():
+    """With a pore pressure the skeleton carries ``p - p_pore``; where the pore water
+    carries the whole pressure the skeleton carries nothing."""
+    rate, lam, cap = 20.0, 0.01, 1e3
+    d0, pos, vel = _shear_lattice(2, rate)
+    c = mps_constants(2, d0, 2.1 * d0)
+    n = pos.shape[1]
+    table, count = neighbour_table(pos, c.re_m)
+    ones = np.ones(n, np.uint8)
+    pressure = np.full(n, 800.0)
+    pore = np.where(np.arange(n) % 2 == 0, 300.0, 900.0)
+    out = np.zeros(n)
+    k.frictional_viscosity(vel, pos, pressure, pore, np.full(n, 1500.0), np.array([0.55]), n, table, count, c.re_m,
+                           2 / c.n0, ones, ones, ones, k.FRICTION_MU_I, MU_S, MU_2, I0, D, RHO_GRAIN, 0.5, 0.6,
+                           lam, cap, out)
+    i = interior_index(pos, 2)
+    assert i % 2 == 0, "the interior particle is one with the lower pore pressure"
+    assert_close(out[i], mu_of_i_reference(rate, 500.0) * 500.0 / (1500.0 * math.sqrt(rate ** 2 + lam ** 2)),
+                 rtol=1e-9, what="viscosity on the effective pressure 800 - 300 Pa")
+    assert np.all(out[1::2] == 0.0)  # pore pressure above the pressure: no skeleton load
+
+
+def test_a_particle_held_by_a_bed_keeps_its_own_viscosity():
+    """Only moving particles take the frictional viscosity: a held bed particle at rest
+    would otherwise carry the capped viscosity of a material below its yield and glue the
+    flow over it through the pairwise mean."""
+    d0, pos, vel = _shear_lattice(2, 0.0)
+    c = mps_constants(2, d0, 2.1 * d0)
+    n = pos.shape[1]
+    table, count = neighbour_table(pos, c.re_m)
+    ones = np.ones(n, np.uint8)
+    moving = (np.arange(n) % 3 != 0).astype(np.uint8)
+    out = np.full(n, 1e-6)
+    k.frictional_viscosity(vel, pos, np.full(n, 1000.0), NO_PORE_PRESSURE, np.full(n, 1500.0), np.array([0.55]), n,
+                           table, count, c.re_m, 2 / c.n0, ones, ones, moving, k.FRICTION_MU_I, MU_S, MU_2, I0, D,
+                           RHO_GRAIN, 0.5, 0.6, 1e-2, 7.0, out)
+    assert np.all(out[moving == 0] == 1e-6)
+    assert np.all(out[moving == 1] == 7.0 + 1e-6)
+
+
+def test_the_pore_pressure_is_hydrostatic_under_each_stack_top():
+    """Columns of a bed under water, one of them with a drop above a gap: each particle's
+    pore pressure is ``rho g (h_top - h)`` with the top of its own stack."""
+    d0, rho, g = 0.01, 1000.0, 9.81
+    x, y = np.meshgrid(np.arange(6) * d0, np.arange(10) * d0, indexing="ij")
+    x, y = x.ravel(), y.ravel()
+    top = np.full(x.size, 9 * d0)
+    x = np.append(x, [2 * d0, 2 * d0])  # a drop of two particles 4 d0 above column 2
+    y = np.append(y, [13 * d0, 14 * d0])
+    top = np.append(top, [14 * d0, 14 * d0])
+    column = np.floor(x / (2 * d0) + 1e-9).astype(np.int64)
+    order = np.lexsort((y, column))
+    out = np.full(x.size, np.nan)
+    k.hydrostatic_pore_pressure(y, order, column, 2.1 * d0, rho, g, out)
+    np.testing.assert_allclose(out, rho * g * (top - y), rtol=0, atol=1e-9)
+
+
+def test_in_mode_a_the_skeleton_is_saturated_by_the_scene_liquid_unless_told():
+    """Mode A: saturated by its liquid by default; mode B: the mixture's whole pressure."""
+    scene = load_scene("settling-tank", ["physics.frictional_stress=true"])
+    assert scene.frictional_stress.pore_fluid_density_kg_per_m3 == 1000.0
+    dry = load_scene("settling-tank", ["physics.frictional_stress=true", "frictional_stress.pore_fluid_density=0"])
+    assert dry.frictional_stress.pore_fluid_density_kg_per_m3 == 0.0
+    with pytest.raises(SceneError, match=re.escape("'frictional_stress.pore_fluid_density' = -1.0 is out of range")):
+        load_scene("settling-tank", ["physics.frictional_stress=true", "frictional_stress.pore_fluid_density=-1"])
+    explicit = load_scene("granular-collapse-2d")
+    assert explicit.frictional_stress.pore_fluid_density_kg_per_m3 == 0.0  # mode B: the whole pressure
+
+
+def test_in_mode_a_the_skeleton_takes_the_concentration_scale_of_the_solid_phase():
+    """Mode A's C_i is scaled by collisional_stress.max_concentration (packed: C = C*), so
+    the skeleton stress's C* is that one, the collisional stress on or not."""
+    scene = load_scene("settling-tank", ["physics.frictional_stress=true", "collisional_stress.max_concentration=0.58",
+                                         "frictional_stress.model='takahashi-tsujimoto-1997'"])
+    assert not scene.physics.collisional_stress
+    assert scene.frictional_stress.max_concentration == 0.58
+    with pytest.raises(SceneError, match=re.escape("'frictional_stress.max_concentration' = 0.6 differs from "
+                                                   "'collisional_stress.max_concentration' = 0.58: it scales")):
+        load_scene("settling-tank", ["physics.frictional_stress=true", "collisional_stress.max_concentration=0.58",
+                                     "frictional_stress.max_concentration=0.6"])
+
+
+def test_mode_a_takes_the_pore_pressure_under_the_stack_of_grains_and_water():
+    """settling-tank (grains beside water, both 0.2 m deep): the frictional term's pore
+    pressure is the water's ``rho_w g (h_top - h)`` at every grain and water particle, 0 at
+    the walls; with the term's effective pressure a grain at depth ``d`` under a
+    hydrostatic pressure ``rho_s g d`` carries ``(rho_s - rho_w) g d``."""
+    sim = Simulation(load_scene("settling-tank", ["physics.frictional_stress=true"]))
+    s, c = sim.state, sim.integrator.constants
+    term = next(t for t in sim.integrator.physics.viscosity_terms if hasattr(t, "pore_pressure"))
+    n = s.n_active
+    moving = s.is_fluid[:n] == 1
+    solid = moving & (s.is_solid[:n] == 1)
+    assert solid.any() and (moving & ~solid).any(), "the scene has grains and water"
+    g = term.gravity_normal_m_per_s2
+    assert g == 9.81
+    y = s.position[1, :n]
+    top = y[moving].max()
+    pore = term.pore_pressure(s, c)[:n]
+    np.testing.assert_allclose(pore[moving], 1000.0 * g * (top - y[moving]), rtol=1e-12, atol=1e-9)
+    assert np.all(pore[~moving] == 0.0)
+    grains = s.density[:n][solid]
+    effective = grains * g * (top - y[solid]) - pore[solid]
+    np.testing.assert_allclose(effective, (grains - 1000.0) * g * (top - y[solid]), rtol=1e-12, atol=1e-9)
+
+
+def test_in_3d_the_pore_pressure_stacks_are_columns_over_the_plane():
+    """column-collapse-3d's cube of mixture, saturated: every mixture particle's pore
+    pressure is ``rho g (h_top - h)`` with the cube's top, the walls' 0."""
+    sim = Simulation(load_scene("column-collapse-3d", ["physics.frictional_stress=true",
+                                                       "frictional_stress.pore_fluid_density=1000"]))
+    s, c = sim.state, sim.integrator.constants
+    term = next(t for t in sim.integrator.physics.viscosity_terms if hasattr(t, "pore_pressure"))
+    n = s.n_active
+    fluid = s.is_fluid[:n] == 1
+    z = s.position[2, :n]
+    pore = term.pore_pressure(s, c)[:n]
+    np.testing.assert_allclose(pore[fluid], 1000.0 * 9.81 * (z[fluid].max() - z[fluid]), rtol=1e-12, atol=1e-9)
+    assert np.all(pore[~fluid] == 0.0)
 
 
 @pytest.mark.parametrize("override, words", [
