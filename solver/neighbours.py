@@ -89,9 +89,13 @@ class NeighbourList:
                                      self.radius_m, self.table, self.count, self.period)
             if self.idle_walls and worst <= self.width:
                 mark_listed(n, needs, self.table, self.count, walls, state.near_flow)
+                prefix = None
+                if flow_partner is not None:  # the wall rows list flow particles only: skip cells without any
+                    prefix = np.zeros(n + 1, np.int64)
+                    np.cumsum(flow_partner[:n], out=prefix[1:])
                 worst = max(worst, build_verlet(state.position, n, state.near_flow, origin, inv_cell, ncell,
                                                 cell_start, self.radius_m, self.table, self.count, self.period,
-                                                False, flow_partner))
+                                                False, flow_partner, prefix))
                 state.near_flow[:n] |= walls[:n] ^ 1  # (only walls can be idle)
                 state.refresh_masks()
             if worst <= self.width:

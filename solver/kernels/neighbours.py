@@ -54,7 +54,7 @@ def _cell_range(i, n_cells, periodic):
 
 @jit
 def build_verlet(pos, n, needs, origin, inv_cell, ncell, cell_start, radius, table, count, period=None, reset=True,
-                 partner=None):
+                 partner=None, partner_prefix=None):
     """Neighbour table of particles whose ``needs[i]`` is true, from cells sorted by
     :func:`cell_sort` *after* the particles themselves were put in that order (so the
     particles of cell ``c`` are ``cell_start[c]..cell_start[c+1]-1``). With ``period``
@@ -63,7 +63,9 @@ def build_verlet(pos, n, needs, origin, inv_cell, ncell, cell_start, radius, tab
 
     ``reset = False`` leaves the rows of the other particles as they are (a second pass
     over more particles), instead of emptying them; with ``partner`` a row lists only the
-    particles ``j`` with ``partner[j]``.
+    particles ``j`` with ``partner[j]``. ``partner_prefix`` (``n + 1``: the number of
+    partners among the sorted particles before each index) lets a run of cells without a
+    partner be skipped whole; the rows are the same.
 
     Returns the largest neighbour count seen; if it exceeds ``table.shape[1]`` the table
     overflowed (entries past the width were dropped) and the caller must rebuild wider.
@@ -109,6 +111,8 @@ def build_verlet(pos, n, needs, origin, inv_cell, ncell, cell_start, radius, tab
                     else:
                         start = cell_start[row + x0]
                         stop = cell_start[row + x0 + x_count]
+                    if partner_prefix is not None and partner_prefix[stop] == partner_prefix[start]:
+                        continue
                     # without a branch on the distance (taken or not at random, its
                     # mispredictions cost more than the test): every candidate is
                     # written at the row's next free entry, which only a hit advances

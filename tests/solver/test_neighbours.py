@@ -38,6 +38,34 @@ def test_random_sets_match_brute_force(dimension, seed):
     assert got == brute_force_neighbours(pos, n, radius)
 
 
+@pytest.mark.parametrize("dimension", [2, 3])
+def test_rows_of_partners_only_skip_cells_without_one_and_stay_the_same(dimension):
+    """With ``partner`` a row lists partners only; with ``partner_prefix`` the runs of cells
+    without a partner are skipped, and every row is the same, entry by entry."""
+    rng = np.random.default_rng(3)
+    n = 500 if dimension == 2 else 900
+    pos = np.zeros((3, n))
+    pos[:dimension] = rng.uniform(0.0, 1.0, (dimension, n))
+    radius = 0.11
+    origin, inv_cell, ncell = grid_for(pos, n, radius, dimension)
+    cell_of, order = np.empty(n, np.int64), np.empty(n, np.int64)
+    cell_start = np.zeros(int(np.prod(ncell)) + 1, np.int64)
+    cell_sort(pos, n, origin, inv_cell, ncell, cell_of, order, cell_start)
+    pos = np.ascontiguousarray(pos[:, order])
+    partner = (pos[dimension - 1] > 0.6).astype(np.uint8)  # a layer of partners: many cells without one
+    prefix = np.zeros(n + 1, np.int64)
+    np.cumsum(partner, out=prefix[1:])
+    needs = np.ones(n, np.uint8)
+    rows = []
+    for extra in ((partner,), (partner, prefix)):
+        table, count = np.zeros((n, 256), np.int32), np.zeros(n, np.int32)
+        build_verlet(pos, n, needs, origin, inv_cell, ncell, cell_start, radius, table, count, None, True, *extra)
+        rows.append([table[i, : count[i]].tolist() for i in range(n)])
+    assert rows[0] == rows[1]
+    every = brute_force_neighbours(pos, n, radius)
+    assert [set(r) for r in rows[1]] == [{j for j in every[i] if partner[j]} for i in range(n)]
+
+
 def _brute_force_periodic(pos, radius, period):
     d = pos[:, None, :] - pos[:, :, None]  # d[:, i, j] = r_j - r_i
     for axis in np.nonzero(period)[0]:
