@@ -44,6 +44,7 @@ GRADIENT_CODES = {
     GradientModel.STANDARD: ops.GRADIENT_STANDARD,
     GradientModel.CMPS: ops.GRADIENT_CMPS,
     GradientModel.SYMMETRIC: ops.GRADIENT_SYMMETRIC,
+    GradientModel.CORRECTED: ops.GRADIENT_CORRECTED,
 }
 #: the time-step limits, in the order they are compared (the first of equal ones governs)
 LIMITS = ("sound", "advection", "viscous", "acceleration", "dt_max")
@@ -178,6 +179,10 @@ class SteppingIntegrator:
         ``minimum_targets`` into ``state.minimum``."""
         s, nb, c = self.state, self.neighbours, self.constants
         n = s.n_active
+        if gradient_code == ops.GRADIENT_CORRECTED:  # full neighbourhood: the free surface's n* >= beta n0
+            ops.corrected_gradient(field, s.position, n, nb.table, nb.count, c.re_m, c.dimension / c.n0,
+                                   self.scene.numerics.beta * c.n0, s.not_dummy, s.is_moving, s.gradient, nb.period)
+            return
         if gradient_code == ops.GRADIENT_CMPS:
             ops.neighbour_minimum(field, s.position, n, nb.table, nb.count, c.re_m, s.not_dummy,
                                   minimum_targets, s.minimum, nb.period)

@@ -7,7 +7,9 @@ particles for which a result is computed (others are left untouched).
 
 Gradient models (``model``): 0 = standard, eq. (14), ``(p_j - p_hat_i)`` with
 ``p_hat_i = min(p_i, min_j p_j)``; 1 = CMPS, eq. (4), ``(p_i + p_j) - (p_hat_i + p_hat_j)``
-(needs ``p_hat`` from :func:`neighbour_minimum`); 2 = symmetric ``(p_i + p_j)``.
+(needs ``p_hat`` from :func:`neighbour_minimum`); 2 = symmetric ``(p_i + p_j)``; 3 = the
+symmetric form times the inverse of the particle's moment matrix where its neighbourhood is
+full (:func:`corrected_gradient`).
 Laplacian models (``model``): 0 = standard, eq. (15), pair weight ``w``; 1 = higher
 order, eqs. (6)/(17), pair weight ``re/|r_ij|^3``; the caller passes the coefficient
 (``2 D_s/(n0 lambda)``, :func:`solver.kernels.weight.laplacian_coefficient`, or ``c/n0``
@@ -25,6 +27,7 @@ from solver.kernels.weight import weight
 GRADIENT_STANDARD = 0
 GRADIENT_CMPS = 1
 GRADIENT_SYMMETRIC = 2
+GRADIENT_CORRECTED = 3
 LAPLACIAN_STANDARD = 0
 LAPLACIAN_HIGHER_ORDER = 1
 
@@ -106,6 +109,79 @@ def gradient(field, p_hat, pos, n, table, count, re, coefficient, model, partner
         out[0, i] = coefficient * gx
         out[1, i] = coefficient * gy
         out[2, i] = coefficient * gz
+
+
+@jit
+def corrected_gradient(field, pos, n, table, count, re, coefficient, full_density, partner, targets, out,
+                       period=None):
+    """The symmetric gradient ``sum (f_i + f_j) r_ij w / r^2`` times the inverse of the
+    moment matrix ``M_i = sum r_ij r_ij^T w / r^2`` (the corrective matrix of Khayyer &
+    Gotoh 2011, J. Comput. Phys. 230:3093). The symmetric form of a linear field is
+    ``M_i grad f (D_s/n0) + 2 f_i b_i (D_s/n0)`` with ``b_i = sum r_ij w / r^2``; ``D_s/n0``
+    stands for ``M_i^-1`` of a lattice only on average, and in a sheared, anisotropic
+    arrangement the diagonal of ``M_i D_s/n0`` differs from 1 by a few per cent, and the
+    pressure that balances gravity with it by as much. Corrected, the first term is exact on
+    any arrangement; ``2 f_i M_i^-1 b_i`` remains (0 on a lattice, stretched or not).
+    A particle whose number density ``sum w`` over its partners is below ``full_density``
+    (a free surface: ``M_i`` is near singular there) keeps ``coefficient`` (``D_s/n0``) in
+    place of the inverse, as does one whose ``M_i`` is singular. In 2D (no z offsets) the
+    2 x 2 block is inverted."""
+    re2 = re * re
+    for i in prange(n):
+        if not targets[i]:
+            continue
+        fi = field[i]
+        gx = 0.0
+        gy = 0.0
+        gz = 0.0
+        mxx = 0.0
+        myy = 0.0
+        mzz = 0.0
+        mxy = 0.0
+        mxz = 0.0
+        myz = 0.0
+        s = 0.0
+        for k in range(count[i]):
+            j = neighbour(table, i, k)
+            dx, dy, dz, r2 = pair_offset(pos, i, j, period)
+            inside, r2_safe = pair_inside(r2, re2, partner[j])
+            w = weight(math.sqrt(r2_safe), re) * inside
+            s += w
+            f = w / r2_safe
+            value = (fi + field[j]) * f
+            gx += value * dx
+            gy += value * dy
+            gz += value * dz
+            mxx += dx * dx * f
+            myy += dy * dy * f
+            mzz += dz * dz * f
+            mxy += dx * dy * f
+            mxz += dx * dz * f
+            myz += dy * dz * f
+        ox = coefficient * gx
+        oy = coefficient * gy
+        oz = coefficient * gz
+        if s >= full_density:
+            if mzz == 0.0:
+                det = mxx * myy - mxy * mxy
+                if det > 0.0:
+                    ox = (myy * gx - mxy * gy) / det
+                    oy = (mxx * gy - mxy * gx) / det
+            else:
+                c_xx = myy * mzz - myz * myz
+                c_xy = mxz * myz - mxy * mzz
+                c_xz = mxy * myz - mxz * myy
+                det = mxx * c_xx + mxy * c_xy + mxz * c_xz
+                if det > 0.0:
+                    c_yy = mxx * mzz - mxz * mxz
+                    c_yz = mxy * mxz - mxx * myz
+                    c_zz = mxx * myy - mxy * mxy
+                    ox = (c_xx * gx + c_xy * gy + c_xz * gz) / det
+                    oy = (c_xy * gx + c_yy * gy + c_yz * gz) / det
+                    oz = (c_xz * gx + c_yz * gy + c_zz * gz) / det
+        out[0, i] = ox
+        out[1, i] = oy
+        out[2, i] = oz
 
 
 @jit

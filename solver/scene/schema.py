@@ -40,6 +40,9 @@ class GradientModel(enum.Enum):
     STANDARD = "standard"  # eq. (14), p_j - p_hat_i
     CMPS = "cmps"  # eq. (4), (p_i + p_j) - (p_hat_i + p_hat_j)
     SYMMETRIC = "symmetric"  # (p_i + p_j): momentum-conserving, exact on the lattice
+    # the symmetric form times the inverse moment matrix (Khayyer & Gotoh 2011) where the
+    # neighbourhood is full: exact for a linear field on any arrangement
+    CORRECTED = "corrected"
 
 
 class LaplacianModel(enum.Enum):

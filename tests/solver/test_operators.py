@@ -44,6 +44,53 @@ def test_gradient_of_linear_field_is_exact_on_lattice(dimension, re_over_d0, mod
     assert_close(g[:dimension, i], slope, rtol=1e-10, atol=1e-9, what="gradient")
 
 
+def _corrected(field, pos, re, table, count, c, n, full_density, partner=None):
+    out = np.zeros((3, n))
+    ones = np.ones(n, np.uint8)
+    ops.corrected_gradient(field, pos, n, table, count, re, c.dimension / c.n0, full_density,
+                           ones if partner is None else partner, ones, out)
+    return out
+
+
+@pytest.mark.parametrize("dimension,re_over_d0", CASES)
+def test_corrected_gradient_is_exact_for_a_linear_field_on_a_stretched_lattice(dimension, re_over_d0):
+    """A lattice stretched by 3 % along the last axis (an anisotropic arrangement, as a
+    sheared layer's): the symmetric form's gradient along it is off by about that much, the
+    corrected one is exact at the interior particle; the same on the unstretched lattice."""
+    pos, re, table, count, c, n = _setup(dimension, re_over_d0)
+    slope = np.array([3.0, -2.0, 0.5])[:dimension]
+    i = interior_index(pos, dimension)
+    for stretch in (1.0, 1.03):
+        stretched = pos.copy()
+        stretched[dimension - 1] *= stretch
+        table, count = neighbour_table(stretched, re * 1.1)
+        field = 7.0 + slope @ stretched[:dimension]
+        g = _corrected(field, stretched, re, table, count, c, n, full_density=0.9 * c.n0)
+        assert_close(g[:dimension, i], slope, rtol=1e-10, atol=1e-9, what=f"corrected gradient, stretch {stretch}")
+    symmetric = _gradient(ops.GRADIENT_SYMMETRIC, field, stretched, re, table, count, c, n)
+    assert abs(symmetric[dimension - 1, i] / slope[-1] - 1.0) > 0.01
+
+
+def test_corrected_gradient_matches_reference(disordered):
+    """Against numpy: ``M_i^-1 sum (f_i + f_j) r_ij w / r^2`` where the partners' ``sum w``
+    reaches ``full_density``, the symmetric form (``D_s/n0``) elsewhere."""
+    d = disordered
+    pos, n, f, partner, dim = d["pos"], d["n"], d["field"], d["partner"], d["dim"]
+    rij, r, mask, w = pair_arrays(pos, d["re"])
+    mask = mask & (partner[None, :] == 1)
+    weight = np.where(mask, w, 0.0)
+    f_pair = weight / np.where(mask, r, 1.0) ** 2
+    sums = (rij * ((f[:, None] + f[None, :]) * f_pair)[None]).sum(2)
+    moments = np.einsum("aij,bij,ij->iab", rij[:dim], rij[:dim], f_pair)
+    full_density = np.median(weight.sum(1))
+    expected = dim / d["c"].n0 * sums
+    full = weight.sum(1) >= full_density
+    expected[:dim, full] = np.linalg.solve(moments[full], sums[:dim, full].T[..., None])[..., 0].T
+    out = _corrected(f, pos, d["re"], d["table"], d["count"], d["c"], n, full_density, partner)
+    assert 0 < full.sum() < n
+    assert_close(out, expected, rtol=1e-8, atol=1e-8 * np.abs(expected).max(), what="corrected gradient")
+
+
 @pytest.mark.parametrize("dimension,re_over_d0", CASES)
 def test_cmps_gradient_as_printed_vanishes_for_a_linear_field(dimension, re_over_d0):
     """Eq. (4) with p_hat the neighbourhood minimum: for a linear field on the lattice,
