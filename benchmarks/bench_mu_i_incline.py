@@ -6,6 +6,10 @@ Pouliquen 2006), ``phi`` the bulk over the grain density.
 
     python benchmarks/bench_mu_i_incline.py [--slope 24 26 28] [--d0 0.0025] [--end 8.0]
     python benchmarks/bench_mu_i_incline.py --convergence [--slope 26] [--end 8.0] [--layers 10 14 20]
+    python benchmarks/bench_mu_i_incline.py ... --gradient corrected [--out F]
+
+``--gradient corrected``: the pressure gradient corrected by each particle's moment matrix
+(``scheme.gradient = 'corrected'``) instead of the scene's symmetric form.
 
 Per slope and output time: the layer-mean surface velocity against the analytic one, the
 RMS of the normalised profile shape ``u/u_s`` against the analytic shape, the ratio of
@@ -50,7 +54,7 @@ def inertial_number(mu: float) -> float:
     return I0 * max(mu - MU_S, 0.0) / (MU_2 - mu)
 
 
-def run(slope_deg: float, d0: float, end_s: float) -> dict:
+def run(slope_deg: float, d0: float, end_s: float, gradient: str = "symmetric") -> dict:
     from solver.kernels.stress import shear_rate
     from solver.run import Simulation
     from solver.scene import load_scene
@@ -63,7 +67,8 @@ def run(slope_deg: float, d0: float, end_s: float) -> dict:
             "materials.liquid.kinematic_viscosity=1e-6", "physics.frictional_stress=true",
             f"frictional_stress.grain_diameter={GRAIN_D_M}", f"frictional_stress.grain_density={GRAIN_KG_M3}",
             f"frictional_stress.mu_s={MU_S}", f"frictional_stress.mu_2={MU_2}", f"frictional_stress.i0={I0}",
-            f"numerics.end_time={end_s}", f"numerics.d0={d0}", "numerics.sound_speed=15.0"]
+            f"numerics.end_time={end_s}", f"numerics.d0={d0}", "numerics.sound_speed=15.0",
+            f"scheme.gradient='{gradient}'"]
     scene = load_scene("periodic-incline-2d", over)
     sim = Simulation(scene)
     s = sim.state
@@ -124,11 +129,13 @@ def run(slope_deg: float, d0: float, end_s: float) -> dict:
                                          "samples": int(np.isfinite(laws).sum())}
     summary["u_surface_ratio_from_pressure"] = inertial_number(tan / float(ratios.mean())) / inertial
     summary["window_s"] = [late[0]["time_s"], late[-1]["time_s"]] if late else []
-    return {"slope_deg": slope_deg, "inertial_number": inertial, "d0_m": d0, "depth_m": DEPTH_M, "series": rows,
+    return {"slope_deg": slope_deg, "inertial_number": inertial, "d0_m": d0, "depth_m": DEPTH_M, "gradient": gradient,
+            "series": rows,
             "second_half": summary}
 
 
-def convergence_study(slope_deg: float, end_s: float, layer_counts, out: Path, version: str) -> None:
+def convergence_study(slope_deg: float, end_s: float, layer_counts, out: Path, version: str,
+                      gradient: str = "symmetric") -> None:
     """:func:`run` at each of ``layer_counts`` layers; the convergence of the second-half
     means into ``out``, rewritten after each resolution (a stopped study keeps what it
     finished)."""
@@ -139,7 +146,7 @@ def convergence_study(slope_deg: float, end_s: float, layer_counts, out: Path, v
     rows = []
     for layers in layer_counts:
         t0 = time.perf_counter()
-        r = run(slope_deg, DEPTH_M / layers, end_s)
+        r = run(slope_deg, DEPTH_M / layers, end_s, gradient)
         rows.append({"layers": layers, "d0_m": r["d0_m"], "wall_s": round(time.perf_counter() - t0, 1),
                      **{k: r["second_half"][k] for k in ("u_surface_ratio", "shape_rms",
                                                          "mid_depth_pressure_over_overburden",
@@ -158,7 +165,7 @@ def convergence_study(slope_deg: float, end_s: float, layer_counts, out: Path, v
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps({"benchmark": "mu(I) incline, convergence", "code_version": version,
                                    "machine": platform.platform(), "python": sys.version.split()[0],
-                                   "slope_deg": slope_deg, "end_s": end_s, "inertial_number":
+                                   "slope_deg": slope_deg, "end_s": end_s, "gradient": gradient, "inertial_number":
                                    inertial_number(math.tan(math.radians(slope_deg))), "runs": rows,
                                    "convergence": conv}, indent=1))
         print(f"wrote {out}", flush=True)
@@ -176,17 +183,19 @@ def main() -> None:
                         help="the first slope at --layers layers, with the observed order")
     parser.add_argument("--layers", type=int, nargs="+", default=[10, 14, 20],
                         help="particle layers over the 0.05 m layer, with --convergence")
+    parser.add_argument("--gradient", default="symmetric", choices=["symmetric", "corrected"],
+                        help="scheme.gradient: the scene's symmetric form, or corrected by the moment matrix")
     args = parser.parse_args()
     from workbench.io.provenance import code_version
 
     results = Path(__file__).parent / "results"
     if args.convergence:
         convergence_study(args.slope[0], args.end, args.layers, args.out or results / "mu_i_incline_convergence.json",
-                          code_version())
+                          code_version(), args.gradient)
         return
     args.out = args.out or results / "mu_i_incline.json"
 
-    runs = [run(slope, args.d0, args.end) for slope in args.slope]
+    runs = [run(slope, args.d0, args.end, args.gradient) for slope in args.slope]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"benchmark": "mu(I) incline", "code_version": code_version(),
                                     "machine": platform.platform(), "python": sys.version.split()[0],
