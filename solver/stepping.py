@@ -176,10 +176,11 @@ class SteppingIntegrator:
     def pressure_gradient(self, field: np.ndarray, gradient_code: int, minimum_targets: np.ndarray) -> None:
         """``state.gradient`` of ``field`` at the moving particles with the model
         ``gradient_code``; CMPS first takes the neighbourhood minimum ``p_hat`` for
-        ``minimum_targets`` into ``state.minimum``."""
+        ``minimum_targets`` into ``state.minimum``; the corrected model inverts the moment
+        matrix of the particles whose number density reaches ``beta n0``."""
         s, nb, c = self.state, self.neighbours, self.constants
         n = s.n_active
-        if gradient_code == ops.GRADIENT_CORRECTED:  # full neighbourhood: the free surface's n* >= beta n0
+        if gradient_code == ops.GRADIENT_CORRECTED:
             ops.corrected_gradient(field, s.position, n, nb.table, nb.count, c.re_m, c.dimension / c.n0,
                                    self.scene.numerics.beta * c.n0, s.not_dummy, s.is_moving, s.gradient, nb.period)
             return

@@ -41,7 +41,7 @@ class GradientModel(enum.Enum):
     CMPS = "cmps"  # eq. (4), (p_i + p_j) - (p_hat_i + p_hat_j)
     SYMMETRIC = "symmetric"  # (p_i + p_j): momentum-conserving, exact on the lattice
     # the symmetric form times the inverse moment matrix (Khayyer & Gotoh 2011) where the
-    # neighbourhood is full: exact for a linear field on any arrangement
+    # neighbourhood is full: exact for a linear field on a stretched (anisotropic) lattice too
     CORRECTED = "corrected"
 
 
