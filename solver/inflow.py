@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from solver.geometry import KIND_FLUID, KIND_INFLOW, inflow_layer
+from solver.kernels.stepping import advance_inflow
 from solver.scene import Inflow, Scene
 from solver.state import ParticleState
 
@@ -43,6 +44,13 @@ class _Feed:
     upstream_x_m: float  # streamwise position of the most upstream layer
     converted: int = 0  # particles turned into fluid
 
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The region's corners (m, 3 axes) as the inflow kernel reads them."""
+        lo, hi = np.zeros(3), np.zeros(3)
+        lo[: len(self.inflow.min_m)] = self.inflow.min_m
+        hi[: len(self.inflow.max_m)] = self.inflow.max_m
+        return lo, hi
+
 
 class InflowBoundary:
     """Moves, converts and replenishes the inflow particles of a scene's inflows."""
@@ -65,15 +73,6 @@ class InflowBoundary:
         """Volume turned into fluid so far: m^3 in 3D, m^2 (per unit width) in 2D."""
         return sum(f.converted for f in self.feeds) * self.particle_volume_m3
 
-    def _members(self, state: ParticleState, feed: _Feed) -> np.ndarray:
-        n = state.n_active
-        inflow = state.kind[:n] == KIND_INFLOW
-        lo, hi = feed.inflow.min_m, feed.inflow.max_m
-        for axis in range(1, self.scene.dimension):
-            c = state.position[axis, :n]
-            inflow &= (c >= lo[axis] - 1e-9) & (c <= hi[axis] + 1e-9)
-        return inflow
-
     def advance(self, state: ParticleState, dt: float) -> bool:
         """Move the inflow particles by ``velocity dt``, convert those past the threshold,
         add layers upstream. Returns True when particles were added (the neighbour list
@@ -81,15 +80,9 @@ class InflowBoundary:
         added = False
         for feed in self.feeds:
             u = feed.inflow.velocity_m_per_s
-            members = self._members(state, feed)
-            n = state.n_active
-            state.position[0, :n][members] += u * dt
-            state.velocity[0, :n][members] = u
-            state.velocity[1:, :n][:, members] = 0.0
-            passed = members & (state.position[0, :n] >= feed.inflow.threshold_m)
-            count = int(passed.sum())
+            count = advance_inflow(state.position, state.velocity, state.kind, state.n_active, KIND_INFLOW,
+                                   KIND_FLUID, *feed.bounds(), self.scene.dimension, u * dt, u, feed.inflow.threshold_m)
             if count:
-                state.kind[:n][passed] = KIND_FLUID
                 feed.converted += count
                 state.refresh_masks()
             feed.upstream_x_m += u * dt
