@@ -6,10 +6,12 @@ Pouliquen 2006), ``phi`` the bulk over the grain density.
 
     python benchmarks/bench_mu_i_incline.py [--slope 24 26 28] [--d0 0.0025] [--end 8.0]
     python benchmarks/bench_mu_i_incline.py --convergence [--slope 26] [--end 8.0] [--layers 10 14 20]
-    python benchmarks/bench_mu_i_incline.py ... --gradient corrected [--out F]
+    python benchmarks/bench_mu_i_incline.py ... --gradient corrected [--shear-rate corrected] [--out F]
 
 ``--gradient corrected``: the pressure gradient corrected by each particle's moment matrix
 (``scheme.gradient = 'corrected'``) instead of the scene's symmetric form.
+``--shear-rate corrected``: the frictional stress's shear rate from the velocity gradient
+corrected by the moment matrix (``frictional_stress.shear_rate = 'corrected'``).
 
 Per slope and output time: the layer-mean surface velocity against the analytic one, the
 RMS of the normalised profile shape ``u/u_s`` against the analytic shape, the ratio of
@@ -54,8 +56,49 @@ def inertial_number(mu: float) -> float:
     return I0 * max(mu - MU_S, 0.0) / (MU_2 - mu)
 
 
-def run(slope_deg: float, d0: float, end_s: float, gradient: str = "symmetric") -> dict:
+def operator_checks(sim, full_density) -> dict:
+    """The operators on the sheared arrangement at the end of a run, each applied to a
+    field whose answer is known, as the mean over the particles of the layer's interior
+    (0.1 < z/h < 0.9) of computed / exact (1 on a lattice): the shear rate the stress sees of
+    ``u = z``, the viscous Laplacian of ``z^2`` (across the bed) and of ``cos(2 pi x / L)``
+    (along it), and the scene's pressure gradient of ``p = h - z``."""
+    from solver.kernels import operators as ops
     from solver.kernels.stress import shear_rate
+
+    integ = sim.integrator
+    s, nb, c = sim.state, integ.neighbours, integ.constants
+    n = s.n_active
+    flow = s.is_fluid[:n] == 1
+    x, z = s.position[0, :n].copy(), s.position[1, :n].copy()
+    top = float(z[flow].max()) + sim.scene.numerics.d0_m / 2
+    bulk = flow & (z > 0.1 * top) & (z < 0.9 * top)
+    period = sim.scene.domain.max_m[0] - sim.scene.domain.min_m[0]
+    out = {}
+    vel = np.zeros((3, s.capacity))
+    vel[0, :n] = z
+    rate = np.zeros(s.capacity)
+    shear_rate(vel, s.position, n, nb.table, nb.count, c.re_m, c.dimension / c.n0, s.viscous_partner, s.is_fluid,
+               rate, nb.period, full_density)
+    out["shear_rate_of_u_equal_z"] = float(rate[:n][bulk].mean())
+    field, lap = np.zeros(s.capacity), np.zeros(s.capacity)
+    field[:n] = z ** 2
+    ops.laplacian_scalar(field, s.position, n, nb.table, nb.count, c.re_m, c.laplacian_coefficient,
+                         ops.LAPLACIAN_STANDARD, s.not_dummy, s.is_fluid, lap, nb.period)
+    out["laplacian_across_bed"] = float((lap[:n][bulk] / 2.0).mean())
+    k = 2.0 * np.pi / period
+    field[:n] = np.cos(k * x)
+    ops.laplacian_scalar(field, s.position, n, nb.table, nb.count, c.re_m, c.laplacian_coefficient,
+                         ops.LAPLACIAN_STANDARD, s.not_dummy, s.is_fluid, lap, nb.period)
+    strong = bulk & (np.abs(field[:n]) > 0.5)
+    out["laplacian_along_bed"] = float((lap[:n][strong] / (-k * k * field[:n][strong])).mean())
+    field[:n] = top - z
+    integ.pressure_gradient(field, integ.gradient_code, s.live)
+    out["pressure_gradient_across_bed"] = float(-s.gradient[1, :n][bulk].mean())
+    return out
+
+
+def run(slope_deg: float, d0: float, end_s: float, gradient: str = "symmetric", shear_rate: str = "mps") -> dict:
+    from solver.kernels.stress import shear_rate as shear_rate_kernel
     from solver.run import Simulation
     from solver.scene import load_scene
 
@@ -68,14 +111,17 @@ def run(slope_deg: float, d0: float, end_s: float, gradient: str = "symmetric") 
             f"frictional_stress.grain_diameter={GRAIN_D_M}", f"frictional_stress.grain_density={GRAIN_KG_M3}",
             f"frictional_stress.mu_s={MU_S}", f"frictional_stress.mu_2={MU_2}", f"frictional_stress.i0={I0}",
             f"numerics.end_time={end_s}", f"numerics.d0={d0}", "numerics.sound_speed=15.0",
-            f"scheme.gradient='{gradient}'"]
+            f"scheme.gradient='{gradient}'", f"frictional_stress.shear_rate='{shear_rate}'"]
     scene = load_scene("periodic-incline-2d", over)
     sim = Simulation(scene)
     s = sim.state
-    rows, dense = [], []
+    rows, dense, scatter = [], [], {}
     cos, sin = math.cos(math.radians(slope_deg)), math.sin(math.radians(slope_deg))
     width = scene.domain.max_m[0] - scene.domain.min_m[0]
     nb, c = sim.integrator.neighbours, sim.integrator.constants
+    # the shear rate as the frictional stress computes it
+    friction = next(term for term in sim.integrator.physics.viscosity_terms if hasattr(term, "corrected_beta"))
+    full_density = None if friction.corrected_beta is None else friction.corrected_beta * c.n0
     for t in np.arange(PRESSURE_SAMPLE_S, end_s + 1e-9, PRESSURE_SAMPLE_S):
         sim.run(float(t), handle_signals=False)
         profile = abs(t / 0.5 - round(t / 0.5)) < 1e-6
@@ -92,9 +138,15 @@ def run(slope_deg: float, d0: float, end_s: float, gradient: str = "symmetric") 
         above = len(z) - 1 - np.argsort(np.argsort(z))  # particles higher than each
         overburden = (above + 0.5) * d0 ** 2 * BULK_KG_M3 * G * cos / width
         rate = np.zeros(n)
-        shear_rate(s.velocity, s.position, n, nb.table, nb.count, c.re_m, c.dimension / c.n0, s.viscous_partner,
-                   s.is_fluid, rate, nb.period)
+        shear_rate_kernel(s.velocity, s.position, n, nb.table, nb.count, c.re_m, c.dimension / c.n0, s.viscous_partner,
+                   s.is_fluid, rate, nb.period, full_density)
         rate = rate[flow]
+        if t > end_s / 2 + 1e-9:
+            for k, zk in zip(levels, zc):
+                if 0.1 < zk / top < 0.9:
+                    sums = scatter.setdefault(int(k), np.zeros(3))
+                    sums += (rate[layer == k].sum(), (1.0 / np.hypot(rate[layer == k], 1e-3)).sum(),
+                             np.count_nonzero(layer == k))
         loaded = p > 0.0  # the law is undefined without pressure
         i_seen = rate[loaded] * GRAIN_D_M / np.sqrt(p[loaded] / GRAIN_KG_M3)
         law = np.full(p.size, np.nan)
@@ -129,13 +181,21 @@ def run(slope_deg: float, d0: float, end_s: float, gradient: str = "symmetric") 
                                          "samples": int(np.isfinite(laws).sum())}
     summary["u_surface_ratio_from_pressure"] = inertial_number(tan / float(ratios.mean())) / inertial
     summary["window_s"] = [late[0]["time_s"], late[-1]["time_s"]] if late else []
+    # the viscosity mu p / |gamma_dot| of a shear rate that scatters about its mean (between
+    # particles and in time) is larger than mu p / mean: <|gamma_dot|> <1/|gamma_dot|> over a
+    # particle layer's samples of the second half, for each layer of the interior (1 without scatter)
+    factors = [s[0] * s[1] / s[2] ** 2 for s in scatter.values()]
+    summary["shear_rate_scatter_factor"] = {"mean": float(np.mean(factors)), "min": float(np.min(factors)),
+                                            "max": float(np.max(factors))}
+    summary["operators"] = operator_checks(sim, full_density)
     return {"slope_deg": slope_deg, "inertial_number": inertial, "d0_m": d0, "depth_m": DEPTH_M, "gradient": gradient,
+            "shear_rate": shear_rate,
             "series": rows,
             "second_half": summary}
 
 
 def convergence_study(slope_deg: float, end_s: float, layer_counts, out: Path, version: str,
-                      gradient: str = "symmetric") -> None:
+                      gradient: str = "symmetric", shear_rate: str = "mps") -> None:
     """:func:`run` at each of ``layer_counts`` layers; the convergence of the second-half
     means into ``out``, rewritten after each resolution (a stopped study keeps what it
     finished)."""
@@ -146,11 +206,12 @@ def convergence_study(slope_deg: float, end_s: float, layer_counts, out: Path, v
     rows = []
     for layers in layer_counts:
         t0 = time.perf_counter()
-        r = run(slope_deg, DEPTH_M / layers, end_s, gradient)
+        r = run(slope_deg, DEPTH_M / layers, end_s, gradient, shear_rate)
         rows.append({"layers": layers, "d0_m": r["d0_m"], "wall_s": round(time.perf_counter() - t0, 1),
                      **{k: r["second_half"][k] for k in ("u_surface_ratio", "shape_rms",
                                                          "mid_depth_pressure_over_overburden",
-                                                         "u_surface_ratio_from_pressure", "window_s")}})
+                                                         "u_surface_ratio_from_pressure", "window_s",
+                                                         "shear_rate_scatter_factor", "operators")}})
         print(f"{layers} layers: u_s ratio {rows[-1]['u_surface_ratio']['mean']:.4f} "
               f"+- {rows[-1]['u_surface_ratio']['std']:.4f}, shape RMS {rows[-1]['shape_rms']['mean']:.4f} "
               f"({rows[-1]['wall_s']} s)", flush=True)
@@ -165,7 +226,8 @@ def convergence_study(slope_deg: float, end_s: float, layer_counts, out: Path, v
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps({"benchmark": "mu(I) incline, convergence", "code_version": version,
                                    "machine": platform.platform(), "python": sys.version.split()[0],
-                                   "slope_deg": slope_deg, "end_s": end_s, "gradient": gradient, "inertial_number":
+                                   "slope_deg": slope_deg, "end_s": end_s, "gradient": gradient,
+                                   "shear_rate": shear_rate, "inertial_number":
                                    inertial_number(math.tan(math.radians(slope_deg))), "runs": rows,
                                    "convergence": conv}, indent=1))
         print(f"wrote {out}", flush=True)
@@ -185,17 +247,19 @@ def main() -> None:
                         help="particle layers over the 0.05 m layer, with --convergence")
     parser.add_argument("--gradient", default="symmetric", choices=["symmetric", "corrected"],
                         help="scheme.gradient: the scene's symmetric form, or corrected by the moment matrix")
+    parser.add_argument("--shear-rate", default="mps", choices=["mps", "corrected"],
+                        help="frictional_stress.shear_rate: the MPS velocity gradient, or corrected by the moment matrix")
     args = parser.parse_args()
     from workbench.io.provenance import code_version
 
     results = Path(__file__).parent / "results"
     if args.convergence:
         convergence_study(args.slope[0], args.end, args.layers, args.out or results / "mu_i_incline_convergence.json",
-                          code_version(), args.gradient)
+                          code_version(), args.gradient, args.shear_rate)
         return
     args.out = args.out or results / "mu_i_incline.json"
 
-    runs = [run(slope, args.d0, args.end, args.gradient) for slope in args.slope]
+    runs = [run(slope, args.d0, args.end, args.gradient, args.shear_rate) for slope in args.slope]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"benchmark": "mu(I) incline", "code_version": code_version(),
                                     "machine": platform.platform(), "python": sys.version.split()[0],

@@ -17,7 +17,7 @@ import math
 
 from numba import prange
 
-from solver.kernels import jit, jit_inline, jit_serial, neighbour, pair_inside, pair_offset
+from solver.kernels import jit, jit_exact, jit_inline, jit_serial, neighbour, pair_inside, pair_offset
 from solver.kernels.weight import weight
 
 G0_RATIO_CAP = 0.99
@@ -48,11 +48,65 @@ def collisional_viscosity(temperature, concentration, max_concentration, grain_d
             * grain_diameter * g0 * (1.0 + restitution) * math.sqrt(temperature))
 
 
+@jit_exact
+def corrected_strain_rate_squared(full_density, s, g00, g01, g02, g10, g11, g12, g20, g21, g22,
+                                  mxx, myy, mzz, mxy, mxz, myz):
+    """``2 S:S`` of the velocity gradient ``G M^-1`` (the sums ``G = sum (u_j - u_i) (x)
+    r_ij w / r^2`` and ``M = sum r_ij r_ij^T w / r^2``, ``s = sum w``), or -1 where ``s`` is
+    below ``full_density`` or ``M`` is singular. Without fastmath: compiled with contraction
+    into fused multiply-adds, this arithmetic came out differently in a process that
+    compiled it and in one that loaded it from the cache (tests/solver/test_compile_independence.py)."""
+    if s < full_density:
+        return -1.0
+    a02 = a12 = a20 = a21 = a22 = 0.0
+    # G M^-1 with M^-1 = adj(M) / det (M symmetric; in 2D the 2 x 2 block)
+    if mzz == 0.0:
+        det = mxx * myy - mxy * mxy
+        if not det > 0.0:
+            return -1.0
+        a00 = (g00 * myy - g01 * mxy) / det
+        a01 = (g01 * mxx - g00 * mxy) / det
+        a10 = (g10 * myy - g11 * mxy) / det
+        a11 = (g11 * mxx - g10 * mxy) / det
+    else:
+        c_xx = myy * mzz - myz * myz
+        c_xy = mxz * myz - mxy * mzz
+        c_xz = mxy * myz - mxz * myy
+        det = mxx * c_xx + mxy * c_xy + mxz * c_xz
+        if not det > 0.0:
+            return -1.0
+        c_yy = mxx * mzz - mxz * mxz
+        c_yz = mxy * mxz - mxx * myz
+        c_zz = mxx * myy - mxy * mxy
+        a00 = (g00 * c_xx + g01 * c_xy + g02 * c_xz) / det
+        a01 = (g00 * c_xy + g01 * c_yy + g02 * c_yz) / det
+        a02 = (g00 * c_xz + g01 * c_yz + g02 * c_zz) / det
+        a10 = (g10 * c_xx + g11 * c_xy + g12 * c_xz) / det
+        a11 = (g10 * c_xy + g11 * c_yy + g12 * c_yz) / det
+        a12 = (g10 * c_xz + g11 * c_yz + g12 * c_zz) / det
+        a20 = (g20 * c_xx + g21 * c_xy + g22 * c_xz) / det
+        a21 = (g20 * c_xy + g21 * c_yy + g22 * c_yz) / det
+        a22 = (g20 * c_xz + g21 * c_yz + g22 * c_zz) / det
+    s01 = 0.5 * (a01 + a10)
+    s02 = 0.5 * (a02 + a20)
+    s12 = 0.5 * (a12 + a21)
+    return 2.0 * (a00 * a00 + a11 * a11 + a22 * a22 + 2.0 * (s01 * s01 + s02 * s02 + s12 * s12))
+
+
 @jit_inline
-def strain_rate_squared(vel, pos, i, table, count, re, grad_coefficient, partner, period):
+def strain_rate_squared(vel, pos, i, table, count, re, grad_coefficient, partner, period, full_density=None):
     """``|gamma_dot|^2 = 2 S:S`` at particle ``i``, ``S`` the symmetric part of the MPS
-    velocity gradient ``(D_s/n0) sum (u_j - u_i) (x) r_ij w/|r_ij|^2`` over the
-    ``partner``s within ``re`` (``grad_coefficient = D_s/n0``), 1/s^2."""
+    velocity gradient ``G = (D_s/n0) sum (u_j - u_i) (x) r_ij w/|r_ij|^2`` over the
+    ``partner``s within ``re`` (``grad_coefficient = D_s/n0``), 1/s^2.
+
+    With ``full_density`` (a number, not None) the gradient is corrected by the inverse
+    moment matrix, ``sum (u_j - u_i) (x) r_ij w/r^2 M_i^-1`` with
+    ``M_i = sum r_ij r_ij^T w/r^2``: exact for a linear velocity field on any arrangement
+    (``D_s/n0`` stands for ``M_i^-1`` only on a lattice; in a sheared, anisotropic
+    arrangement the plain form misses the shear rate by a few per cent). As for the
+    corrected pressure gradient, a particle whose ``sum w`` over its partners is below
+    ``full_density`` (a free surface) or whose ``M_i`` is singular keeps ``D_s/n0``. With
+    None the moment sums are not compiled."""
     g00 = 0.0
     g01 = 0.0
     g02 = 0.0
@@ -62,6 +116,13 @@ def strain_rate_squared(vel, pos, i, table, count, re, grad_coefficient, partner
     g20 = 0.0
     g21 = 0.0
     g22 = 0.0
+    mxx = 0.0
+    myy = 0.0
+    mzz = 0.0
+    mxy = 0.0
+    mxz = 0.0
+    myz = 0.0
+    s = 0.0
     re2 = re * re
     for k in range(count[i]):
         j = neighbour(table, i, k)
@@ -80,6 +141,19 @@ def strain_rate_squared(vel, pos, i, table, count, re, grad_coefficient, partner
         g20 += dw * dx * f
         g21 += dw * dy * f
         g22 += dw * dz * f
+        if full_density is not None:
+            s += f * r2_safe
+            mxx += dx * dx * f
+            myy += dy * dy * f
+            mzz += dz * dz * f
+            mxy += dx * dy * f
+            mxz += dx * dz * f
+            myz += dy * dz * f
+    if full_density is not None:
+        corrected = corrected_strain_rate_squared(full_density, s, g00, g01, g02, g10, g11, g12, g20, g21, g22,
+                                                  mxx, myy, mzz, mxy, mxz, myz)
+        if corrected >= 0.0:
+            return corrected
     c = grad_coefficient
     s01 = 0.5 * (g01 + g10) * c
     s02 = 0.5 * (g02 + g20) * c
@@ -89,12 +163,14 @@ def strain_rate_squared(vel, pos, i, table, count, re, grad_coefficient, partner
 
 
 @jit
-def shear_rate(vel, pos, n, table, count, re, grad_coefficient, partner, targets, out, period=None):
-    """``out_i = |gamma_dot|`` (:func:`strain_rate_squared`) for the ``targets``, 1/s: the
-    shear rate the frictional stress sees."""
+def shear_rate(vel, pos, n, table, count, re, grad_coefficient, partner, targets, out, period=None,
+               full_density=None):
+    """``out_i = |gamma_dot|`` (:func:`strain_rate_squared`, corrected with ``full_density``)
+    for the ``targets``, 1/s: the shear rate the frictional stress sees."""
     for i in prange(n):
         if targets[i]:
-            out[i] = math.sqrt(strain_rate_squared(vel, pos, i, table, count, re, grad_coefficient, partner, period))
+            out[i] = math.sqrt(strain_rate_squared(vel, pos, i, table, count, re, grad_coefficient, partner, period,
+                                                   full_density))
 
 
 @jit
@@ -180,7 +256,7 @@ def skeleton_share(concentration, threshold_concentration, max_concentration):
 def frictional_viscosity(vel, pos, pressure, pore_pressure, rho, concentration, n, table, count, re,
                          grad_coefficient, partner, targets, moving, model, mu_s, mu_2, i0, grain_diameter,
                          grain_density, threshold_concentration, max_concentration, regularisation_rate, max_viscosity,
-                         out, period=None):
+                         out, period=None, full_density=None):
     """``out_i += min(mu_eff p_eff / (rho_i sqrt(|gamma_dot|^2 + lambda^2)), nu_max)`` for the
     ``targets`` that are ``moving``, m^2/s: the frictional stress ``tau = mu_eff p_eff`` as a
     kinematic viscosity, regularised at rest by the rate ``lambda`` (``regularisation_rate``)
@@ -190,7 +266,8 @@ def frictional_viscosity(vel, pos, pressure, pore_pressure, rho, concentration, 
     ``p_eff = max(p_i - p_pore,i, 0)`` with ``p_pore`` from ``pore_pressure`` (Pa; one value
     for every particle when the array holds one), times :func:`skeleton_share` of
     ``concentration[i]`` (or of ``concentration[0]`` when the array holds one value) for the
-    skeleton stress."""
+    skeleton stress. ``full_density`` (not None): the shear rate of the corrected velocity
+    gradient (:func:`strain_rate_squared`)."""
     one_value = concentration.size == 1
     one_pore = pore_pressure.size == 1
     lam2 = regularisation_rate * regularisation_rate
@@ -200,7 +277,7 @@ def frictional_viscosity(vel, pos, pressure, pore_pressure, rho, concentration, 
         p = pressure[i] - (pore_pressure[0] if one_pore else pore_pressure[i])
         if p <= 0.0:
             continue
-        g2 = strain_rate_squared(vel, pos, i, table, count, re, grad_coefficient, partner, period)
+        g2 = strain_rate_squared(vel, pos, i, table, count, re, grad_coefficient, partner, period, full_density)
         if model == FRICTION_SKELETON:
             c = concentration[0] if one_value else concentration[i]
             p = p * skeleton_share(c, threshold_concentration, max_concentration)

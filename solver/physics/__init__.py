@@ -172,7 +172,7 @@ def build_physics(scene: Scene) -> PhysicsSet:
 
         if not viscosity_terms:
             viscosity_terms.append(_ZeroViscosity())
-        viscosity_terms.append(friction_term(scene.frictional_stress, False, gravity, scene.dimension))
+        viscosity_terms.append(friction_term(scene, False, gravity))
     diffusion = viscous_diffusion(scene, scene.scheme.wall_velocity) if viscosity_terms else None
     return PhysicsSet(gravity, tuple(viscosity_terms), diffusion)
 

@@ -37,7 +37,7 @@ from solver.kernels import viscous_matrix as vm
 from solver.lattice import MpsConstants
 from solver.neighbours import NeighbourList
 from solver.pressure_solvers import PressureSolverRunner
-from solver.scene import FrictionalStress, FrictionModel, PressureSolver, WallVelocity
+from solver.scene import FrictionalStress, FrictionModel, PressureSolver, Scene, ShearRate, WallVelocity
 from solver.state import ParticleState
 
 #: relative residual of the implicit viscous solve (velocities to about 1e-6 of their scale)
@@ -61,6 +61,10 @@ class _Friction:
     #: m/s^2, gravity along the scene's down axis (y in 2D): with
     #: ``parameters.pore_fluid_density_kg_per_m3``, the pore water's hydrostatic pressure
     gravity_normal_m_per_s2: float = 0.0
+    #: with ``shear_rate = 'corrected'``: the beta of the number density ``beta n0`` from
+    #: which the shear rate is that of the velocity gradient corrected by the moment matrix;
+    #: None: the MPS velocity gradient
+    corrected_beta: float | None = None
     _work: dict = field(default_factory=dict, compare=False, repr=False)
 
     model_code = stress_kernels.FRICTION_MU_I
@@ -79,6 +83,7 @@ class _Friction:
             state.viscous_partner, targets, state.is_moving, self.model_code, p.friction_coefficient_static(),
             p.mu_2, p.i0, p.grain_diameter_m, p.grain_density_kg_per_m3, p.threshold_concentration, p.max_concentration,
             p.regularisation_shear_rate_per_s, p.max_viscosity_m2_per_s, state.viscosity, neighbours.period,
+            None if self.corrected_beta is None else self.corrected_beta * constants.n0,
         )
 
     def pore_pressure(self, state: ParticleState, constants: MpsConstants) -> np.ndarray:
@@ -126,14 +131,17 @@ class TakahashiTsujimoto1997SkeletonStress(_Friction):
     model_code = stress_kernels.FRICTION_SKELETON
 
 
-def friction_term(parameters: FrictionalStress, solids_only: bool, gravity, dimension: int) -> _Friction:
-    """The frictional term of ``parameters.model``; the component of ``gravity`` (the physics
-    set's term, or None) down the scene's up axis (the last of ``dimension``) loads the pore
-    fluid."""
+def friction_term(scene: Scene, solids_only: bool, gravity) -> _Friction:
+    """The frictional term of the scene's ``frictional_stress.model``; the component of
+    ``gravity`` (the physics set's term, or None) down the scene's up axis loads the pore
+    fluid; ``frictional_stress.shear_rate`` says whether the shear rate is corrected (from
+    ``numerics.beta n0`` of number density on, as the corrected pressure gradient)."""
+    parameters = scene.frictional_stress
     kind = (JopForterrePouliquen2006MuI if parameters.model is FrictionModel.MU_I
             else TakahashiTsujimoto1997SkeletonStress)
-    down = -gravity.vector_m_per_s2[dimension - 1] if gravity is not None else 0.0
-    return kind(parameters, solids_only, down)
+    down = -gravity.vector_m_per_s2[scene.dimension - 1] if gravity is not None else 0.0
+    beta = scene.numerics.beta if parameters.shear_rate is ShearRate.CORRECTED else None
+    return kind(parameters, solids_only, down, beta)
 
 
 @dataclass

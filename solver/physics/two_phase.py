@@ -106,7 +106,7 @@ def build_semi_implicit_physics(scene: Scene, gravity):
         if not viscous:
             terms.insert(0, _ZeroViscosity())
             viscous = True
-        terms.append(friction_term(scene.frictional_stress, True, gravity, scene.dimension))
+        terms.append(friction_term(scene, True, gravity))
     diffusion = viscous_diffusion(scene, WallVelocity.ZERO) if viscous else None
     interphase: list = []
     if solids and liquids and scene.semi_implicit.drag is DragLaw.SCHILLER_NAUMANN:

@@ -47,6 +47,7 @@ from solver.scene.schema import (
     SceneInfo,
     Scheme,
     SemiImplicit,
+    ShearRate,
     Slip,
     Temperature,
     Variant,
@@ -62,7 +63,7 @@ __all__ = [
     "OUTPUT_FIELDS", "PERIODIC_AXES", "SCHEME_PRESETS",
     # schema: enums
     "Concentration", "DensityModel", "DragLaw", "FrictionModel", "GradientModel", "InitialPressure", "LaplacianModel", "Mode",
-    "Phase", "PpeLaplacian", "PressureSolver", "ProbeKind", "Slip", "Temperature", "Variant", "WallPressure", "WallVelocity",
+    "Phase", "PpeLaplacian", "PressureSolver", "ProbeKind", "ShearRate", "Slip", "Temperature", "Variant", "WallPressure", "WallVelocity",
     # schema: dataclasses
     "Box", "CollisionalStress", "Domain", "FluidBlock", "FrictionalStress", "Gate", "Gravity", "Inflow", "Material", "MovableBedParameters",
     "Numerics", "Outputs", "Physics", "ProbeSpec", "Scene", "SceneError", "SceneInfo", "Scheme", "SemiImplicit",

@@ -23,7 +23,7 @@ from solver.scene.schema import (
     DEFAULT_OUTPUT_FIELDS, MAX_DENSITY_KG_PER_M3, MAX_GRAVITY_M_PER_S2, OUTPUT_FIELDS, PERIODIC_AXES,
     SCHEME_PRESETS, Box, CollisionalStress, DensityModel, FrictionalStress, FrictionModel, Domain, DragLaw, FluidBlock, GradientModel, Gravity,
     Inflow, InitialPressure, LaplacianModel, Material, Mode, MovableBedParameters, Numerics, Outputs, Phase,
-    Gate, Physics, PpeLaplacian, PressureSolver, Scene, SceneError, SceneInfo, Scheme, SemiImplicit, Slip,
+    Gate, Physics, PpeLaplacian, PressureSolver, Scene, SceneError, SceneInfo, Scheme, SemiImplicit, ShearRate, Slip,
     Temperature, Variant, WallPressure, WallVelocity,
 )
 from solver.scene.gate import parse_gate, parse_wall_block
@@ -278,6 +278,7 @@ def _parse_frictional_stress(top: Table, physics: Physics, mode: Mode, materials
                                                      d.regularisation_shear_rate_per_s, exclusive_min=0.0),
             max_viscosity_m2_per_s=fs_t.get("max_viscosity", float, d.max_viscosity_m2_per_s, exclusive_min=0.0),
             pore_fluid_density_kg_per_m3=_pore_fluid_density(fs_t, mode, materials),
+            shear_rate=fs_t.choice("shear_rate", ShearRate, d.shear_rate),
         )
         _check_friction(friction, mode, materials)
     fs_t.finish()

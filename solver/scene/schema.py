@@ -77,6 +77,13 @@ class Temperature(enum.Enum):
     EQUILIBRIUM = "equilibrium"  # T = d_m^2 |gamma_dot|^2 / (15 (1 - e))
 
 
+class ShearRate(enum.Enum):
+    """The shear rate ``|gamma_dot|`` of ``[frictional_stress]``."""
+
+    MPS = "mps"  # the MPS velocity gradient, normalised by D_s/n0 (exact on a lattice)
+    CORRECTED = "corrected"  # times the inverse moment matrix (exact for a linear flow on any arrangement)
+
+
 class FrictionModel(enum.Enum):
     """The frictional (quasi-static) stress ``tau = mu p`` of ``[frictional_stress]``."""
 
@@ -323,6 +330,8 @@ class FrictionalStress:
     # the density of the fluid in the skeleton's pores (mode A's solid phase, mode B's
     # mixture), whose hydrostatic pressure is taken off the particle pressure; 0: dry
     pore_fluid_density_kg_per_m3: float = 0.0
+    #: the velocity gradient the shear rate comes from (docs/friction.md)
+    shear_rate: ShearRate = ShearRate.MPS
 
     def friction_coefficient_static(self) -> float:
         """The friction of the material at rest: ``mu_s`` or ``tan(phi)``."""

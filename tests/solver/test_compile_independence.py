@@ -16,9 +16,10 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 
-# 0.3 s of the explicit tank (2D, 1,118 particles) and 5 steps of the 3D collapse with the
-# collisional stress (a serial helper called from a parallel kernel): the pair sums,
-# the equation of state and the stress's constants
+# 0.3 s of the explicit tank (2D, 1,118 particles), 5 steps of the 3D collapse with the
+# collisional stress (a serial helper called from a parallel kernel) and 0.3 s of a mu(I)
+# layer with the corrected shear rate (the moment matrix's inverse after the pair sums):
+# the pair sums, the equation of state, the stress's constants and the correction
 RUN = """
 import hashlib, sys
 import numpy as np
@@ -27,7 +28,10 @@ from solver.scene import load_scene
 out = []
 for name, overrides in (("hydrostatic-tank-2d", ("numerics.end_time=0.3",)),
                         ("column-collapse-3d", ("physics.collisional_stress=true", "numerics.d0=0.2",
-                                                "numerics.max_steps=5"))):
+                                                "numerics.max_steps=5")),
+                        ("periodic-incline-2d", ("physics.frictional_stress=true", "gravity.slope_deg=24.0",
+                                                 "numerics.d0=0.005", "numerics.end_time=0.3",
+                                                 "frictional_stress.shear_rate='corrected'"))):
     sim = Simulation(load_scene(name, overrides))
     sim.run(handle_signals=False)
     s = sim.state

@@ -76,6 +76,39 @@ def test_frictional_viscosity_of_a_simple_shear(dimension, model):
                  what="viscosity of the interior particle")
 
 
+@pytest.mark.parametrize("dimension", [2, 3])
+def test_the_corrected_shear_rate_is_exact_for_a_linear_flow_on_a_disordered_set(dimension):
+    """A linear velocity field ``u = A x`` on a lattice jittered by 0.15 d0: with the
+    moment-matrix correction every particle whose partners' ``sum w`` reaches the threshold
+    sees ``|gamma_dot| = sqrt(2 S:S)`` of ``A`` to rounding; the plain MPS gradient misses it
+    by more than 1 % somewhere among them, and below the threshold (the set's rim) the
+    corrected kernel gives the plain value."""
+    d0 = 0.01
+    pos = lattice(dimension, d0, 9 if dimension == 2 else 7, jitter=0.15, seed=3)
+    n = pos.shape[1]
+    grad = np.array([[0.3, 12.0, -1.0], [2.0, -0.4, 0.5], [0.7, -3.0, 0.1]])
+    grad[dimension:, :] = 0.0
+    grad[:, dimension:] = 0.0
+    vel = np.ascontiguousarray(grad @ pos)
+    strain = 0.5 * (grad + grad.T)
+    exact = math.sqrt(2.0 * (strain * strain).sum())
+    c = mps_constants(dimension, d0, 2.1 * d0)
+    table, count = neighbour_table(pos, c.re_m)
+    ones = np.ones(n, np.uint8)
+    full_density = 0.97 * c.n0
+    plain, corrected = np.zeros(n), np.zeros(n)
+    k.shear_rate(vel, pos, n, table, count, c.re_m, dimension / c.n0, ones, ones, plain)
+    k.shear_rate(vel, pos, n, table, count, c.re_m, dimension / c.n0, ones, ones, corrected, None, full_density)
+    rij = pos[:, None, :] - pos[:, :, None]
+    r = np.sqrt((rij ** 2).sum(0))
+    weight = np.where((r > 0) & (r < c.re_m), c.re_m / np.where(r > 0, r, 1.0) - 1.0, 0.0)
+    full = weight.sum(1) >= full_density
+    assert 0 < full.sum() < n
+    assert_close(corrected[full], np.full(full.sum(), exact), rtol=1e-9, what="corrected shear rate")
+    assert np.abs(plain[full] / exact - 1.0).max() > 0.01
+    assert_close(corrected[~full], plain[~full], rtol=1e-12, what="below the threshold: the plain shear rate")
+
+
 def test_frictional_viscosity_is_capped_at_rest_and_zero_without_pressure():
     d0, pos, vel = _shear_lattice(2, 0.0)
     c = mps_constants(2, d0, 2.1 * d0)
@@ -265,6 +298,21 @@ def test_the_term_is_off_unless_a_scene_enables_it():
     names = build_physics(load_scene("settling-tank", ["physics.frictional_stress=true",
                                                        "frictional_stress.model='takahashi-tsujimoto-1997'"])).names
     assert "TakahashiTsujimoto1997SkeletonStress" in names and "ImplicitViscousDiffusion" in names
+
+
+def test_the_corrected_shear_rate_is_a_key_of_the_frictional_stress():
+    """``frictional_stress.shear_rate = 'corrected'`` gives the term the threshold of the
+    corrected velocity gradient (``numerics.beta``); by default the MPS gradient; another
+    value is refused naming the key."""
+    from solver.physics import build_physics
+
+    plain = build_physics(load_scene("granular-collapse-2d")).viscosity_terms[-1]
+    assert plain.corrected_beta is None
+    scene = load_scene("granular-collapse-2d", ["frictional_stress.shear_rate='corrected'"])
+    corrected = build_physics(scene).viscosity_terms[-1]
+    assert corrected.corrected_beta == scene.numerics.beta
+    with pytest.raises(SceneError, match=re.escape("'frictional_stress.shear_rate' = 'smooth' is not allowed")):
+        load_scene("granular-collapse-2d", ["frictional_stress.shear_rate='smooth'"])
 
 
 def _implicit_step(nu_value, seed=3):
