@@ -138,8 +138,8 @@ def run(slope_deg: float, d0: float, end_s: float, gradient: str = "symmetric", 
         above = len(z) - 1 - np.argsort(np.argsort(z))  # particles higher than each
         overburden = (above + 0.5) * d0 ** 2 * BULK_KG_M3 * G * cos / width
         rate = np.zeros(n)
-        shear_rate_kernel(s.velocity, s.position, n, nb.table, nb.count, c.re_m, c.dimension / c.n0, s.viscous_partner,
-                   s.is_fluid, rate, nb.period, full_density)
+        shear_rate_kernel(s.velocity, s.position, n, nb.table, nb.count, c.re_m, c.dimension / c.n0,
+                          s.viscous_partner, s.is_fluid, rate, nb.period, full_density)
         rate = rate[flow]
         if t > end_s / 2 + 1e-9:
             for k, zk in zip(levels, zc):
@@ -184,7 +184,7 @@ def run(slope_deg: float, d0: float, end_s: float, gradient: str = "symmetric", 
     # the viscosity mu p / |gamma_dot| of a shear rate that scatters about its mean (between
     # particles and in time) is larger than mu p / mean: <|gamma_dot|> <1/|gamma_dot|> over a
     # particle layer's samples of the second half, for each layer of the interior (1 without scatter)
-    factors = [s[0] * s[1] / s[2] ** 2 for s in scatter.values()]
+    factors = [sums[0] * sums[1] / sums[2] ** 2 for sums in scatter.values()]
     summary["shear_rate_scatter_factor"] = {"mean": float(np.mean(factors)), "min": float(np.min(factors)),
                                             "max": float(np.max(factors))}
     summary["operators"] = operator_checks(sim, full_density)
@@ -248,7 +248,8 @@ def main() -> None:
     parser.add_argument("--gradient", default="symmetric", choices=["symmetric", "corrected"],
                         help="scheme.gradient: the scene's symmetric form, or corrected by the moment matrix")
     parser.add_argument("--shear-rate", default="mps", choices=["mps", "corrected"],
-                        help="frictional_stress.shear_rate: the MPS velocity gradient, or corrected by the moment matrix")
+                        help="frictional_stress.shear_rate: the MPS velocity gradient, or corrected by the "
+                             "moment matrix")
     args = parser.parse_args()
     from workbench.io.provenance import code_version
 
