@@ -70,7 +70,7 @@ class NeighbourList:
         order = np.empty(n, dtype=np.int64)
         cell_start = np.zeros(int(np.prod(ncell)) + 1, dtype=np.int64)
         cell_sort(state.position, n, origin, inv_cell, ncell, cell_of, order, cell_start)
-        state.permute(order)
+        state.permute(order, overwritten=("reference_position",))
         if self.idle_walls:
             walls = (state.kind == KIND_WALL).astype(np.uint8)
             needs = state.not_dummy & (walls ^ 1)

@@ -136,14 +136,18 @@ class ParticleState:
         self.no_slip_wall = ((k == KIND_WALL) & self.no_slip).astype(np.uint8)
         self.all_particles = (k >= 0).astype(np.uint8)
 
-    def permute(self, order: np.ndarray) -> None:
+    def permute(self, order: np.ndarray, overwritten: tuple[str, ...] = ()) -> None:
         """Reorder the active particles: new slot s holds old particle ``order[s]`` (a
-        parallel gather per array, through one scratch buffer per dtype)."""
+        parallel gather per array, through one scratch buffer per dtype). The arrays
+        named in ``overwritten``, which the caller sets whole right after, are left as
+        they are."""
         self.reorders += 1
         n = self.n_active
         order = np.ascontiguousarray(order, dtype=np.int64)
         scratch: dict = {}
         for name, value in self._arrays():
+            if name in overwritten:
+                continue
             if value.ndim == 1 and value.shape[0] == self.capacity:
                 buf = scratch.setdefault(value.dtype, np.empty(n, value.dtype))
                 gather_in_place(value, order, n, buf)

@@ -10,36 +10,48 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from solver.kernels import jit, jit_exact, jit_serial, minimum_image, neighbour, pair_offset
+from solver.kernels import jit, jit_exact_parallel, jit_serial, minimum_image, neighbour, pair_offset
 
 
-@jit_serial
-def cell_sort(pos, n, origin, inv_cell, ncell, cell_of, order, cell_start):
-    """Counting sort of particles ``0..n-1`` by cell (``inv_cell``: 1/cell size per axis).
-
-    Writes ``cell_of[i]`` (flat cell index), ``order`` (particle indices sorted by cell,
-    stable) and ``cell_start`` (length ``ncell.prod() + 1``; the particles of cell ``c``
-    are ``order[cell_start[c]:cell_start[c + 1]]``).
-    """
+@jit
+def cell_index(pos, n, origin, inv_cell, ncell, cell_of):
+    """``cell_of[i]``: the flat index of the cell holding particle ``i`` (``0..n-1``),
+    clamped to the grid; parallel over particles."""
     nx, ny, nz = ncell[0], ncell[1], ncell[2]
-    cell_start[:] = 0
-    for i in range(n):
+    for i in prange(n):
         ix = int((pos[0, i] - origin[0]) * inv_cell[0])
         iy = int((pos[1, i] - origin[1]) * inv_cell[1])
         iz = int((pos[2, i] - origin[2]) * inv_cell[2])
         ix = min(max(ix, 0), nx - 1)
         iy = min(max(iy, 0), ny - 1)
         iz = min(max(iz, 0), nz - 1)
-        c = (iz * ny + iy) * nx + ix
-        cell_of[i] = c
-        cell_start[c + 1] += 1
-    for c in range(nx * ny * nz):
+        cell_of[i] = (iz * ny + iy) * nx + ix
+
+
+@jit_serial
+def _counting_sort(cell_of, n, n_cells, order, cell_start):
+    cell_start[:] = 0
+    for i in range(n):
+        cell_start[cell_of[i] + 1] += 1
+    for c in range(n_cells):
         cell_start[c + 1] += cell_start[c]
     fill = cell_start[:-1].copy()
     for i in range(n):
         c = cell_of[i]
         order[fill[c]] = i
         fill[c] += 1
+
+
+def cell_sort(pos, n, origin, inv_cell, ncell, cell_of, order, cell_start):
+    """Counting sort of particles ``0..n-1`` by cell (``inv_cell``: 1/cell size per axis).
+
+    Writes ``cell_of[i]`` (flat cell index), ``order`` (particle indices sorted by cell,
+    stable) and ``cell_start`` (length ``ncell.prod() + 1``; the particles of cell ``c``
+    are ``order[cell_start[c]:cell_start[c + 1]]``). The cell indices are computed in
+    parallel, the counting and the stable fill serially.
+    """
+    cell_index(pos, n, origin, inv_cell, ncell, cell_of)
+    _counting_sort(cell_of, n, int(ncell[0] * ncell[1] * ncell[2]), order, cell_start)
 
 
 @jit_serial
@@ -130,21 +142,24 @@ def build_verlet(pos, n, needs, origin, inv_cell, ncell, cell_start, radius, tab
     return worst
 
 
-@jit_exact
+@jit_exact_parallel
 def largest_displacement_sq(pos, reference, n, period):
     """The largest ``|r_i - r_ref,i|^2`` (m^2) over particles ``0..n-1``, minimum image on
     the axes with ``period > 0``; NaN if any is NaN. The same bits as the numpy expression
-    ``((d * d).sum(axis=0)).max()``: exact arithmetic in that order, without fastmath."""
+    ``((d * d).sum(axis=0)).max()``: each ``d2`` in exact arithmetic in that order, without
+    fastmath; the largest of them (and the count of NaNs) as parallel reductions, which
+    do not depend on the order."""
     largest = 0.0
-    for i in range(n):
+    nans = 0
+    for i in prange(n):
         dx = minimum_image(pos[0, i] - reference[0, i], period[0])
         dy = minimum_image(pos[1, i] - reference[1, i], period[1])
         dz = minimum_image(pos[2, i] - reference[2, i], period[2])
         d2 = dx * dx + dy * dy + dz * dz
-        if d2 != d2:
-            return d2
-        if d2 > largest:
-            largest = d2
+        nans += d2 != d2
+        largest = max(largest, d2)
+    if nans > 0:
+        return np.nan
     return largest
 
 
@@ -168,19 +183,19 @@ def gather_rows_in_place(values, order, n, scratch):
             values[a, s] = scratch[s]
 
 
-@jit_serial
+@jit
 def mark_listed(n, rows, table, count, candidates, out):
     """``out[j] = 1`` for every candidate ``j`` listed in the row of a particle with
-    ``rows[i]``, else 0 (serial: many rows write the same ``j``)."""
-    for j in range(n):
+    ``rows[i]``, else 0. Parallel over rows: the rows that list the same ``j`` all write
+    ``candidates[j]`` to it, the same value, so the result does not depend on their order."""
+    for j in prange(n):
         out[j] = 0
-    for i in range(n):
-        if not rows[i]:
-            continue
-        for k in range(count[i]):
-            m = neighbour(table, i, k)
-            if candidates[m]:
-                out[m] = 1
+    for i in prange(n):
+        if rows[i]:
+            for k in range(count[i]):
+                m = neighbour(table, i, k)
+                if candidates[m]:
+                    out[m] = 1
 
 
 def grid_for(pos: np.ndarray, n: int, cell_size: float, dimension: int,
