@@ -95,11 +95,19 @@ def build_verlet(pos, n, needs, origin, inv_cell, ncell, cell_start, radius, tab
         px = period[0] > 0.0
         py = period[1] > 0.0
         pz = period[2] > 0.0
-    for i in prange(n):
-        if not needs[i]:
-            if reset:
-                count[i] = 0
-            continue
+    # the rows to build, listed first so that the threads share them evenly (a mask's
+    # set entries can all lie in one part of the index range: the walls near the flow
+    # sit in the bottom cells, which the sort puts first)
+    rows = np.empty(n, np.int64)
+    n_rows = 0
+    for i in range(n):
+        if needs[i]:
+            rows[n_rows] = i
+            n_rows += 1
+        elif reset:
+            count[i] = 0
+    for t in prange(n_rows):
+        i = rows[t]
         ix = min(max(int((pos[0, i] - origin[0]) * inv_cell[0]), 0), nx - 1)
         iy = min(max(int((pos[1, i] - origin[1]) * inv_cell[1]), 0), ny - 1)
         iz = min(max(int((pos[2, i] - origin[2]) * inv_cell[2]), 0), nz - 1)
