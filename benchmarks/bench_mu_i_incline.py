@@ -91,13 +91,48 @@ def operator_checks(sim, full_density) -> dict:
                          ops.LAPLACIAN_STANDARD, s.not_dummy, s.is_fluid, lap, nb.period)
     strong = bulk & (np.abs(field[:n]) > 0.5)
     out["laplacian_along_bed"] = float((lap[:n][strong] / (-k * k * field[:n][strong])).mean())
+    tensor = integ.physics.diffusion._laplacian_tensor(s, nb, c, np.where(s.is_fluid[:n] == 1, 0, -1), {})
+    if tensor is not None:  # the implicit step's corrected Laplacian, its partners and pair weights
+        out["laplacian_across_bed_corrected"], out["laplacian_along_bed_corrected"] = _corrected_laplacian_checks(
+            s, nb, c, tensor, bulk, z, x, k)
     field[:n] = top - z
     integ.pressure_gradient(field, integ.gradient_code, s.live)
     out["pressure_gradient_across_bed"] = float(-s.gradient[1, :n][bulk].mean())
     return out
 
 
-def run(slope_deg: float, d0: float, end_s: float, gradient: str = "symmetric", shear_rate: str = "mps") -> dict:
+def _corrected_laplacian_checks(s, nb, c, tensor, bulk, z, x, k):
+    """The implicit step's corrected Laplacian (its pair weights ``w (e^T A_i e + e^T A_j e) / 2``
+    between fluid particles, ``w e^T A_i e`` to a wall, over the viscous partners) of ``z^2``
+    and ``cos(k x)`` at the layer's interior: computed / exact, means."""
+    from solver.kernels.weight import weight_array
+
+    across, along = [], []
+    for i in np.flatnonzero(bulk):
+        js = nb.table[i, :nb.count[i]].astype(np.int64)
+        js = js[s.viscous_partner[js] == 1]
+        d = s.position[:, js] - s.position[:, i:i + 1]
+        d[0] -= nb.period[0] * np.rint(d[0] / nb.period[0]) if nb.period is not None and nb.period[0] > 0 else 0.0
+        r2 = (d * d).sum(0)
+        keep = (r2 > 0) & (r2 < c.re_m ** 2)
+        js, d, r2 = js[keep], d[:, keep], r2[keep]
+
+        def g(m):
+            t = tensor[:, m]
+            return (t[0] * d[0] ** 2 + t[1] * d[1] ** 2 + t[2] * d[2] ** 2
+                    + 2 * (t[3] * d[0] * d[1] + t[4] * d[0] * d[2] + t[5] * d[1] * d[2])) / r2
+
+        pair = np.where(s.is_fluid[js] == 1, 0.5 * (g(i) + g(js)), g(i)) * weight_array(np.sqrt(r2), c.re_m)
+        zi, zj = s.position[1, i], s.position[1, js]
+        across.append(c.laplacian_coefficient * (pair * (zj ** 2 - zi ** 2)).sum() / 2.0)
+        fi, fj = np.cos(k * s.position[0, i]), np.cos(k * s.position[0, js])
+        if abs(fi) > 0.5:
+            along.append(c.laplacian_coefficient * (pair * (fj - fi)).sum() / (-k * k * fi))
+    return float(np.mean(across)), float(np.mean(along))
+
+
+def run(slope_deg: float, d0: float, end_s: float, gradient: str = "symmetric", shear_rate: str = "mps",
+        laplacian: str = "mps") -> dict:
     from solver.kernels.stress import shear_rate as shear_rate_kernel
     from solver.run import Simulation
     from solver.scene import load_scene
@@ -111,7 +146,8 @@ def run(slope_deg: float, d0: float, end_s: float, gradient: str = "symmetric", 
             f"frictional_stress.grain_diameter={GRAIN_D_M}", f"frictional_stress.grain_density={GRAIN_KG_M3}",
             f"frictional_stress.mu_s={MU_S}", f"frictional_stress.mu_2={MU_2}", f"frictional_stress.i0={I0}",
             f"numerics.end_time={end_s}", f"numerics.d0={d0}", "numerics.sound_speed=15.0",
-            f"scheme.gradient='{gradient}'", f"frictional_stress.shear_rate='{shear_rate}'"]
+            f"scheme.gradient='{gradient}'", f"frictional_stress.shear_rate='{shear_rate}'",
+            f"frictional_stress.laplacian='{laplacian}'"]
     scene = load_scene("periodic-incline-2d", over)
     sim = Simulation(scene)
     s = sim.state
@@ -189,13 +225,13 @@ def run(slope_deg: float, d0: float, end_s: float, gradient: str = "symmetric", 
                                             "max": float(np.max(factors))}
     summary["operators"] = operator_checks(sim, full_density)
     return {"slope_deg": slope_deg, "inertial_number": inertial, "d0_m": d0, "depth_m": DEPTH_M, "gradient": gradient,
-            "shear_rate": shear_rate,
+            "shear_rate": shear_rate, "laplacian": laplacian,
             "series": rows,
             "second_half": summary}
 
 
 def convergence_study(slope_deg: float, end_s: float, layer_counts, out: Path, version: str,
-                      gradient: str = "symmetric", shear_rate: str = "mps") -> None:
+                      gradient: str = "symmetric", shear_rate: str = "mps", laplacian: str = "mps") -> None:
     """:func:`run` at each of ``layer_counts`` layers; the convergence of the second-half
     means into ``out``, rewritten after each resolution (a stopped study keeps what it
     finished)."""
@@ -206,7 +242,7 @@ def convergence_study(slope_deg: float, end_s: float, layer_counts, out: Path, v
     rows = []
     for layers in layer_counts:
         t0 = time.perf_counter()
-        r = run(slope_deg, DEPTH_M / layers, end_s, gradient, shear_rate)
+        r = run(slope_deg, DEPTH_M / layers, end_s, gradient, shear_rate, laplacian)
         rows.append({"layers": layers, "d0_m": r["d0_m"], "wall_s": round(time.perf_counter() - t0, 1),
                      **{k: r["second_half"][k] for k in ("u_surface_ratio", "shape_rms",
                                                          "mid_depth_pressure_over_overburden",
@@ -227,7 +263,7 @@ def convergence_study(slope_deg: float, end_s: float, layer_counts, out: Path, v
         out.write_text(json.dumps({"benchmark": "mu(I) incline, convergence", "code_version": version,
                                    "machine": platform.platform(), "python": sys.version.split()[0],
                                    "slope_deg": slope_deg, "end_s": end_s, "gradient": gradient,
-                                   "shear_rate": shear_rate, "inertial_number":
+                                   "shear_rate": shear_rate, "laplacian": laplacian, "inertial_number":
                                    inertial_number(math.tan(math.radians(slope_deg))), "runs": rows,
                                    "convergence": conv}, indent=1))
         print(f"wrote {out}", flush=True)
@@ -250,17 +286,20 @@ def main() -> None:
     parser.add_argument("--shear-rate", default="mps", choices=["mps", "corrected"],
                         help="frictional_stress.shear_rate: the MPS velocity gradient, or corrected by the "
                              "moment matrix")
+    parser.add_argument("--laplacian", default="mps", choices=["mps", "corrected"],
+                        help="frictional_stress.laplacian: the implicit viscous step's standard Laplacian, or its "
+                             "pair weights corrected by the fourth moments")
     args = parser.parse_args()
     from workbench.io.provenance import code_version
 
     results = Path(__file__).parent / "results"
     if args.convergence:
         convergence_study(args.slope[0], args.end, args.layers, args.out or results / "mu_i_incline_convergence.json",
-                          code_version(), args.gradient, args.shear_rate)
+                          code_version(), args.gradient, args.shear_rate, args.laplacian)
         return
     args.out = args.out or results / "mu_i_incline.json"
 
-    runs = [run(slope, args.d0, args.end, args.gradient, args.shear_rate) for slope in args.slope]
+    runs = [run(slope, args.d0, args.end, args.gradient, args.shear_rate, args.laplacian) for slope in args.slope]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"benchmark": "mu(I) incline", "code_version": code_version(),
                                     "machine": platform.platform(), "python": sys.version.split()[0],

@@ -8,6 +8,11 @@ partner without a viscosity of its own, :func:`solver.kernels.operators.pair_vis
 its known velocity: its term goes to the diagonal and, times that velocity, to the right-hand
 side. The matrix is symmetric and diagonally dominant (an M-matrix), so conjugate gradients
 solve it.
+
+Optionally each pair weight is corrected by a per-particle tensor from the fourth moments of
+the neighbourhood (:func:`laplacian_tensors`), which makes the Laplacian exact for quadratic
+fields on an anisotropic arrangement (the standard one is exact on a lattice only); the
+pair's weight takes the mean of its two rows' corrections, so the matrix stays symmetric.
 """
 from __future__ import annotations
 
@@ -17,19 +22,183 @@ import numpy as np
 
 from numba import prange
 
-from solver.kernels import jit, jit_serial, neighbour, pair_offset
+from solver.kernels import jit, jit_exact, jit_exact_parallel, jit_inline, jit_serial, neighbour, pair_offset
 from solver.kernels.operators import pair_viscosity
 from solver.kernels.weight import weight
+
+#: the 15 fourth moments ``sum w x^a y^b z^c / r^2`` (a + b + c = 4) of
+#: :func:`fourth_moments`, in this order of exponents (a, b); c = 4 - a - b
+_MOMENT_EXPONENTS = ((4, 0), (0, 4), (0, 0), (3, 1), (3, 0), (1, 3), (0, 3), (1, 0), (0, 1),
+                     (2, 2), (2, 0), (0, 2), (2, 1), (1, 2), (1, 1))
+#: index of the moment of exponents (a, b) in :data:`_MOMENT_EXPONENTS`, -1 where a + b > 4
+MOMENT_INDEX = np.full((5, 5), -1, np.int64)
+for _k, (_a, _b) in enumerate(_MOMENT_EXPONENTS):
+    MOMENT_INDEX[_a, _b] = _k
+#: the components of a symmetric tensor, as its (axis, axis) pairs: xx, yy, zz, xy, xz, yz
+TENSOR_PAIRS = np.array([[0, 0], [1, 1], [2, 2], [0, 1], [0, 2], [1, 2]], np.int64)
+
+
+@jit_exact_parallel
+def fourth_moments(pos, n, table, count, re, partner, rows, moments, weight_sum, period=None):
+    """Per particle ``i`` with ``rows[i]``: ``moments[i, k] = sum_j w_ij x^a y^b z^c / r^2``
+    over the ``partner``s within ``re`` (``x, y, z`` the components of ``r_ij``, the
+    exponents of :data:`_MOMENT_EXPONENTS` entry ``k``) and ``weight_sum[i] = sum_j w_ij``.
+    Without fastmath: the tensor solved from them must not depend on how the sums were
+    compiled."""
+    for i in prange(n):
+        if not rows[i]:
+            continue
+        s = 0.0
+        m0 = m1 = m2 = m3 = m4 = m5 = m6 = m7 = m8 = m9 = m10 = m11 = m12 = m13 = m14 = 0.0
+        for k in range(count[i]):
+            j = neighbour(table, i, k)
+            if not partner[j]:
+                continue
+            dx, dy, dz, r2 = pair_offset(pos, i, j, period)
+            if r2 <= 0.0 or r2 >= re * re:
+                continue
+            w = re / math.sqrt(r2) - 1.0
+            s += w
+            f = w / r2
+            xx = dx * dx
+            yy = dy * dy
+            zz = dz * dz
+            m0 += f * xx * xx
+            m1 += f * yy * yy
+            m2 += f * zz * zz
+            m3 += f * xx * dx * dy
+            m4 += f * xx * dx * dz
+            m5 += f * dx * yy * dy
+            m6 += f * yy * dy * dz
+            m7 += f * dx * zz * dz
+            m8 += f * dy * zz * dz
+            m9 += f * xx * yy
+            m10 += f * xx * zz
+            m11 += f * yy * zz
+            m12 += f * xx * dy * dz
+            m13 += f * dx * yy * dz
+            m14 += f * dx * dy * zz
+        moments[i, 0] = m0
+        moments[i, 1] = m1
+        moments[i, 2] = m2
+        moments[i, 3] = m3
+        moments[i, 4] = m4
+        moments[i, 5] = m5
+        moments[i, 6] = m6
+        moments[i, 7] = m7
+        moments[i, 8] = m8
+        moments[i, 9] = m9
+        moments[i, 10] = m10
+        moments[i, 11] = m11
+        moments[i, 12] = m12
+        moments[i, 13] = m13
+        moments[i, 14] = m14
+        weight_sum[i] = s
+
+
+@jit_exact
+def laplacian_tensors(moments, weight_sum, n, rows, full_density, target, dimension, tensor):
+    """The correction ``A_i`` (symmetric; ``tensor[:, i]`` = xx, yy, zz, xy, xz, yz) of the
+    Laplacian's pair weights, ``w_ij -> w_ij e_ij^T A_i e_ij`` (``e_ij`` the unit pair
+    vector), such that ``sum_j w_ij (e^T A_i e) r_ij r_ij^T = target I``: with ``target =
+    2 / c`` (``c`` the Laplacian coefficient) the Laplacian is then exact for every
+    quadratic field's second derivatives on the particle's own arrangement, as the
+    standard one is on a lattice, where ``A = I``. Solved from the fourth moments of
+    :func:`fourth_moments` (3 unknowns in 2D, 6 in 3D, Gaussian elimination with partial
+    pivoting). ``A = I`` (the standard Laplacian) at a particle without ``rows[i]``, with
+    ``weight_sum`` below ``full_density`` (a free surface), or whose solution has an
+    eigenvalue outside ``[0.5, 2]`` (a neighbourhood too sparse for the fourth moments to
+    be trusted; inside, every pair weight stays positive and the matrix an M-matrix)."""
+    m = 3 if dimension == 2 else 6
+    slots = np.array([0, 1, 3]) if dimension == 2 else np.arange(6)
+    k_mat = np.empty((6, 7))
+    solution = np.empty(6)
+    candidate = np.empty(6)
+    for i in range(n):
+        tensor[0, i] = 1.0
+        tensor[1, i] = 1.0
+        tensor[2, i] = 1.0
+        tensor[3, i] = 0.0
+        tensor[4, i] = 0.0
+        tensor[5, i] = 0.0
+        if not rows[i] or weight_sum[i] < full_density:
+            continue
+        for r in range(m):
+            a, b = TENSOR_PAIRS[slots[r]]
+            for c in range(m):
+                cc, d = TENSOR_PAIRS[slots[c]]
+                ex = (a == 0) + (b == 0) + (cc == 0) + (d == 0)
+                ey = (a == 1) + (b == 1) + (cc == 1) + (d == 1)
+                k_mat[r, c] = moments[i, MOMENT_INDEX[ex, ey]] * (1.0 if cc == d else 2.0)
+            k_mat[r, m] = target if a == b else 0.0
+        singular = False
+        for col in range(m):
+            pivot = col
+            for r in range(col + 1, m):
+                if abs(k_mat[r, col]) > abs(k_mat[pivot, col]):
+                    pivot = r
+            if not abs(k_mat[pivot, col]) > 1e-12 * target:
+                singular = True
+                break
+            if pivot != col:
+                for c in range(m + 1):
+                    t = k_mat[col, c]
+                    k_mat[col, c] = k_mat[pivot, c]
+                    k_mat[pivot, c] = t
+            for r in range(col + 1, m):
+                f = k_mat[r, col] / k_mat[col, col]
+                for c in range(col, m + 1):
+                    k_mat[r, c] -= f * k_mat[col, c]
+        if singular:
+            continue
+        for r in range(m - 1, -1, -1):
+            t = k_mat[r, m]
+            for c in range(r + 1, m):
+                t -= k_mat[r, c] * solution[c]
+            solution[r] = t / k_mat[r, r]
+        candidate[:] = 0.0
+        candidate[2] = 1.0  # 2D: zz is not solved for
+        for r in range(m):
+            candidate[slots[r]] = solution[r]
+        if _eigenvalues_within(candidate, 0.5, 2.0):
+            for r in range(m):
+                tensor[slots[r], i] = solution[r]
+
+
+@jit_exact
+def _eigenvalues_within(t, lo, hi):
+    """Whether the symmetric tensor ``t`` (xx, yy, zz, xy, xz, yz) has every eigenvalue in
+    ``(lo, hi)``: ``t - lo I`` and ``hi I - t`` positive definite (leading minors)."""
+    for sign, shift in ((1.0, lo), (-1.0, hi)):
+        a = sign * (t[0] - shift)
+        b = sign * (t[1] - shift)
+        c = sign * (t[2] - shift)
+        d = sign * t[3]
+        e = sign * t[4]
+        f = sign * t[5]
+        if not (a > 0.0 and a * b - d * d > 0.0 and a * (b * c - f * f) - d * (d * c - f * e) + e * (d * f - b * e) > 0.0):
+            return False
+    return True
+
+
+@jit_inline
+def pair_tensor_weight(tensor, i, dx, dy, dz, r2):
+    """``e^T A_i e`` for the pair offset ``(dx, dy, dz)`` of squared length ``r2``."""
+    return (tensor[0, i] * dx * dx + tensor[1, i] * dy * dy + tensor[2, i] * dz * dz
+            + 2.0 * (tensor[3, i] * dx * dy + tensor[4, i] * dx * dz + tensor[5, i] * dy * dz)) / r2
 
 
 @jit
 def assemble(vel, wall_vel, nu, own_nu, pos, n, table, count, re, coefficient, dt, partner, row_of, indptr,
-             row_end, indices, data, rhs, period=None):
+             row_end, indices, data, rhs, period=None, tensor=None):
     """Rows of ``I - dt L_nu`` for the particles with a row (row ``row_of[i] >= 0``) and the
     right-hand sides ``rhs`` (3, rows): ``u*`` plus the terms of the partners that do not
     move, at their velocity ``wall_vel``. Row ``r`` may take ``indptr[r + 1] - indptr[r]``
     entries (room for the diagonal and every listed neighbour, so that no counting pass is
-    needed); it fills ``indptr[r]`` to ``row_end[r]`` (exclusive), the diagonal first."""
+    needed); it fills ``indptr[r]`` to ``row_end[r]`` (exclusive), the diagonal first.
+    With ``tensor`` (:func:`laplacian_tensors`) each pair's weight is corrected by the mean
+    of the two rows' ``e^T A e`` (so that the matrix stays symmetric), by ``e^T A_i e``
+    alone for a partner without a row."""
     for i in prange(n):
         r_i = row_of[i]
         if r_i < 0:
@@ -49,6 +218,11 @@ def assemble(vel, wall_vel, nu, own_nu, pos, n, table, count, re, coefficient, d
             if r2 <= 0.0 or r2 >= re * re:
                 continue
             a = dt * coefficient * pair_viscosity(nui, nu[j], own_nu[j]) * weight(math.sqrt(r2), re)
+            if tensor is not None:
+                g = pair_tensor_weight(tensor, i, dx, dy, dz, r2)
+                if row_of[j] >= 0:
+                    g = 0.5 * (g + pair_tensor_weight(tensor, j, dx, dy, dz, r2))
+                a *= g
             diagonal += a
             if row_of[j] >= 0:
                 indices[slot] = row_of[j]

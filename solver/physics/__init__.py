@@ -27,7 +27,7 @@ from solver.kernels import stepping as stepping_kernels
 from solver.kernels import stress as stress_kernels
 from solver.lattice import MpsConstants
 from solver.neighbours import NeighbourList
-from solver.scene import CollisionalStress, LaplacianModel, Mode, Scene, Temperature, WallVelocity
+from solver.scene import CollisionalStress, LaplacianModel, Mode, Scene, Temperature, ViscousLaplacian, WallVelocity
 from solver.state import ParticleState
 
 
@@ -183,7 +183,9 @@ def viscous_diffusion(scene: Scene, wall_velocity: WallVelocity):
         from solver.physics.friction import ImplicitViscousDiffusion
 
         num = scene.numerics
-        return ImplicitViscousDiffusion(wall_velocity, num.viscous_number * num.d0_m * num.d0_m)
+        corrected = scene.frictional_stress.laplacian is ViscousLaplacian.CORRECTED
+        return ImplicitViscousDiffusion(wall_velocity, num.viscous_number * num.d0_m * num.d0_m,
+                                        num.beta if corrected else None)
     return ViscousDiffusion(scene.scheme.laplacian, wall_velocity)
 
 

@@ -146,9 +146,10 @@ def friction_term(scene: Scene, solids_only: bool, gravity) -> _Friction:
 
 @dataclass
 class ImplicitViscousDiffusion:
-    """``nu Lap u`` (the standard Laplacian, eq. 15, whatever ``scheme.laplacian`` says)
-    integrated by backward Euler after the predictor (module docstring); nothing in the
-    predictor's explicit acceleration."""
+    """``nu Lap u`` (the standard Laplacian, eq. 15, whatever ``scheme.laplacian`` says;
+    with ``corrected_beta`` its pair weights corrected by the fourth moments) integrated by
+    backward Euler after the predictor (module docstring); nothing in the predictor's
+    explicit acceleration."""
 
     wall_velocity: WallVelocity = WallVelocity.ZERO
     #: the mirrored wall velocity is taken from the velocities before the solve, an explicit
@@ -157,6 +158,10 @@ class ImplicitViscousDiffusion:
     #: it overshoots and drives the particles next to a floor into its lattice, and the walls
     #: enter at their own velocity
     mirrored_up_to_nu_dt_m2: float = math.inf
+    #: with ``frictional_stress.laplacian = 'corrected'``: the beta of the number density
+    #: ``beta n0`` from which a row's pair weights are corrected by its fourth moments
+    #: (:func:`solver.kernels.viscous_matrix.laplacian_tensors`); None: the standard Laplacian
+    corrected_beta: float | None = None
     implicit = True
     _runner: PressureSolverRunner = field(
         default_factory=lambda: PressureSolverRunner(PressureSolver.CG_AMG, VISCOUS_RTOL, VISCOUS_MAX_ITERATIONS))
@@ -203,9 +208,10 @@ class ImplicitViscousDiffusion:
         rhs = buffers["rhs"][:, :count]
         rhs[2] = 0.0
         coefficient = constants.laplacian_coefficient  # the standard Laplacian, eq. (15)
+        tensor = self._laplacian_tensor(state, neighbours, constants, row_of, buffers)
         vm.assemble(state.velocity, wall_vel, state.viscosity, state.is_fluid, state.position, n, neighbours.table,
                     neighbours.count, constants.re_m, coefficient, dt, state.viscous_partner, row_of, indptr,
-                    row_end, indices, data, rhs, neighbours.period)
+                    row_end, indices, data, rhs, neighbours.period, tensor)
         dimension = constants.dimension  # a 2D run's third row stays 0
         taken = buffers["taken"]
         vm.jacobi_cg(indptr, row_end, indices, data, rhs, solution, dimension, VISCOUS_RTOL, JACOBI_MAX_ITERATIONS,
@@ -224,6 +230,23 @@ class ImplicitViscousDiffusion:
         self.iterations = int(taken[:dimension].sum())
         vm.scatter_rows(state.velocity, state.position, dt, selected, ids, count, dimension, held, before, solution,
                         self._increment)
+
+    def _laplacian_tensor(self, state: ParticleState, neighbours: NeighbourList, constants: MpsConstants,
+                          row_of: np.ndarray, buffers: dict) -> np.ndarray | None:
+        """The rows' corrections of the Laplacian's pair weights (None: the standard
+        Laplacian), over the same partners as the matrix."""
+        if self.corrected_beta is None:
+            return None
+        n = state.n_active
+        if buffers.get("tensor") is None or buffers["tensor"].shape[1] < state.capacity:
+            buffers.update(tensor=np.zeros((6, state.capacity)), moments=np.zeros((state.capacity, 15)),
+                           weight_sum=np.zeros(state.capacity))
+        rows = (row_of[:n] >= 0).astype(np.uint8)
+        vm.fourth_moments(state.position, n, neighbours.table, neighbours.count, constants.re_m,
+                          state.viscous_partner, rows, buffers["moments"], buffers["weight_sum"], neighbours.period)
+        vm.laplacian_tensors(buffers["moments"], buffers["weight_sum"], n, rows, self.corrected_beta * constants.n0,
+                             2.0 / constants.laplacian_coefficient, constants.dimension, buffers["tensor"])
+        return buffers["tensor"]
 
     def _buffers(self, capacity: int, ids: int) -> dict[str, np.ndarray]:
         """Work arrays of the solve, kept between steps (grown with the state and the ids)."""

@@ -51,6 +51,7 @@ from solver.scene.schema import (
     Slip,
     Temperature,
     Variant,
+    ViscousLaplacian,
     WallPressure,
     WallVelocity,
     with_numerics,
@@ -63,7 +64,7 @@ __all__ = [
     "OUTPUT_FIELDS", "PERIODIC_AXES", "SCHEME_PRESETS",
     # schema: enums
     "Concentration", "DensityModel", "DragLaw", "FrictionModel", "GradientModel", "InitialPressure", "LaplacianModel", "Mode",
-    "Phase", "PpeLaplacian", "PressureSolver", "ProbeKind", "ShearRate", "Slip", "Temperature", "Variant", "WallPressure", "WallVelocity",
+    "Phase", "PpeLaplacian", "PressureSolver", "ProbeKind", "ShearRate", "Slip", "Temperature", "Variant", "ViscousLaplacian", "WallPressure", "WallVelocity",
     # schema: dataclasses
     "Box", "CollisionalStress", "Domain", "FluidBlock", "FrictionalStress", "Gate", "Gravity", "Inflow", "Material", "MovableBedParameters",
     "Numerics", "Outputs", "Physics", "ProbeSpec", "Scene", "SceneError", "SceneInfo", "Scheme", "SemiImplicit",

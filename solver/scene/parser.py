@@ -24,7 +24,7 @@ from solver.scene.schema import (
     SCHEME_PRESETS, Box, CollisionalStress, DensityModel, FrictionalStress, FrictionModel, Domain, DragLaw, FluidBlock, GradientModel, Gravity,
     Inflow, InitialPressure, LaplacianModel, Material, Mode, MovableBedParameters, Numerics, Outputs, Phase,
     Gate, Physics, PpeLaplacian, PressureSolver, Scene, SceneError, SceneInfo, Scheme, SemiImplicit, ShearRate, Slip,
-    Temperature, Variant, WallPressure, WallVelocity,
+    Temperature, Variant, ViscousLaplacian, WallPressure, WallVelocity,
 )
 from solver.scene.gate import parse_gate, parse_wall_block
 from solver.scene.probes import parse_probes
@@ -279,6 +279,7 @@ def _parse_frictional_stress(top: Table, physics: Physics, mode: Mode, materials
             max_viscosity_m2_per_s=fs_t.get("max_viscosity", float, d.max_viscosity_m2_per_s, exclusive_min=0.0),
             pore_fluid_density_kg_per_m3=_pore_fluid_density(fs_t, mode, materials),
             shear_rate=fs_t.choice("shear_rate", ShearRate, d.shear_rate),
+            laplacian=fs_t.choice("laplacian", ViscousLaplacian, d.laplacian),
         )
         _check_friction(friction, mode, materials)
     fs_t.finish()

@@ -84,6 +84,13 @@ class ShearRate(enum.Enum):
     CORRECTED = "corrected"  # times the inverse moment matrix (exact for a linear flow on any arrangement)
 
 
+class ViscousLaplacian(enum.Enum):
+    """The Laplacian of the implicit viscous step of ``[frictional_stress]``."""
+
+    MPS = "mps"  # the standard MPS Laplacian (exact for quadratic fields on a lattice)
+    CORRECTED = "corrected"  # pair weights corrected by the fourth moments (exact on any arrangement)
+
+
 class FrictionModel(enum.Enum):
     """The frictional (quasi-static) stress ``tau = mu p`` of ``[frictional_stress]``."""
 
@@ -332,6 +339,8 @@ class FrictionalStress:
     pore_fluid_density_kg_per_m3: float = 0.0
     #: the velocity gradient the shear rate comes from (docs/friction.md)
     shear_rate: ShearRate = ShearRate.MPS
+    #: the Laplacian of the implicit viscous step (docs/friction.md)
+    laplacian: ViscousLaplacian = ViscousLaplacian.MPS
 
     def friction_coefficient_static(self) -> float:
         """The friction of the material at rest: ``mu_s`` or ``tan(phi)``."""

@@ -18,8 +18,9 @@ REPO = Path(__file__).resolve().parents[2]
 
 # 0.3 s of the explicit tank (2D, 1,118 particles), 5 steps of the 3D collapse with the
 # collisional stress (a serial helper called from a parallel kernel) and 0.3 s of a mu(I)
-# layer with the corrected shear rate (the moment matrix's inverse after the pair sums):
-# the pair sums, the equation of state, the stress's constants and the correction
+# layer with the corrected shear rate (the moment matrix's inverse after the pair sums) and
+# the corrected viscous Laplacian (the fourth moments' tensor in the matrix's pair weights):
+# the pair sums, the equation of state, the stress's constants and the corrections
 RUN = """
 import hashlib, sys
 import numpy as np
@@ -31,7 +32,8 @@ for name, overrides in (("hydrostatic-tank-2d", ("numerics.end_time=0.3",)),
                                                 "numerics.max_steps=5")),
                         ("periodic-incline-2d", ("physics.frictional_stress=true", "gravity.slope_deg=24.0",
                                                  "numerics.d0=0.005", "numerics.end_time=0.3",
-                                                 "frictional_stress.shear_rate='corrected'"))):
+                                                 "frictional_stress.shear_rate='corrected'",
+                                                 "frictional_stress.laplacian='corrected'"))):
     sim = Simulation(load_scene(name, overrides))
     sim.run(handle_signals=False)
     s = sim.state

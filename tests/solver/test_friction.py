@@ -315,6 +315,101 @@ def test_the_corrected_shear_rate_is_a_key_of_the_frictional_stress():
         load_scene("granular-collapse-2d", ["frictional_stress.shear_rate='smooth'"])
 
 
+def _viscous_rows(pos, c, tensor):
+    """``L phi`` of the implicit step's matrix (``dt = nu = 1``, every particle a row, all
+    partners): ``(phi - A phi) / dt`` per row is returned as the operator, as a function."""
+    from solver.kernels import viscous_matrix as vm
+
+    n = pos.shape[1]
+    table, count = neighbour_table(pos, c.re_m * 1.05)
+    ones = np.ones(n, np.uint8)
+    row_of = np.arange(n, dtype=np.int64)
+    indptr = np.concatenate([[0], np.cumsum(count.astype(np.int64) + 1)])
+    row_end = np.empty(n, np.int64)
+    indices, data = np.empty(indptr[-1], np.int64), np.empty(indptr[-1])
+    zeros3 = np.zeros((3, n))
+    vm.assemble(zeros3, zeros3, np.ones(n), ones, pos, n, table, count, c.re_m, c.laplacian_coefficient, 1.0, ones,
+                row_of, indptr, row_end, indices, data, np.zeros((3, n)), None, tensor)
+
+    def apply(phi):
+        out = np.empty(n)
+        for r in range(n):
+            out[r] = phi[r] - sum(data[k] * phi[indices[k]] for k in range(indptr[r], row_end[r]))
+        return out
+    return apply, table, count
+
+
+@pytest.mark.parametrize("dimension", [2, 3])
+def test_the_corrected_viscous_laplacian_is_exact_for_a_quadratic_field_on_a_stretched_lattice(dimension):
+    """A lattice stretched by 3 % along the last axis (the sheared layer's particles are
+    closer along the flow than across it): with the pair weights corrected by the fourth
+    moments, the implicit step's Laplacian of a quadratic field is its exact ``tr(H)`` at
+    the particles whose neighbours all have a full neighbourhood, to rounding; the
+    standard Laplacian misses it by more than 0.5 %. On the unstretched lattice the
+    correction is the identity."""
+    from solver.kernels import viscous_matrix as vm
+
+    d0 = 0.01
+    cells = 11 if dimension == 2 else 9
+    c = mps_constants(dimension, d0, 2.1 * d0)
+    hessian = np.array([[2.0, 0.6, -0.4], [0.6, -1.0, 0.3], [-0.4, 0.3, 3.0]])[:dimension, :dimension]
+    for stretch in (1.0, 1.03):
+        pos = lattice(dimension, d0, cells)
+        pos[dimension - 1] *= stretch
+        n = pos.shape[1]
+        ones = np.ones(n, np.uint8)
+        table, count = neighbour_table(pos, c.re_m * 1.05)
+        moments, weight_sum, tensor = np.zeros((n, 15)), np.zeros(n), np.zeros((6, n))
+        vm.fourth_moments(pos, n, table, count, c.re_m, ones, ones, moments, weight_sum)
+        full_density = (1.0 - 1e-9) * weight_sum.max()  # the particles with every lattice neighbour
+        vm.laplacian_tensors(moments, weight_sum, n, ones, full_density, 2.0 / c.laplacian_coefficient, dimension,
+                             tensor)
+        full = weight_sum >= full_density
+        deep = np.array([full[table[i, :count[i]]].all() and full[i] for i in range(n)])
+        assert deep.sum() >= 1
+        x = pos[:dimension]
+        phi = 0.5 * np.einsum("ai,ab,bi->i", x, hessian, x) + 0.7 * x[0] - 0.2
+        corrected, _, _ = _viscous_rows(pos, c, tensor)
+        standard, _, _ = _viscous_rows(pos, c, None)
+        exact = np.trace(hessian)
+        assert_close(corrected(phi)[deep], np.full(deep.sum(), exact), rtol=1e-9,
+                     what=f"corrected Laplacian, stretch {stretch}")
+        if stretch == 1.0:
+            identity = np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+            assert_close(tensor[:, full].T, np.tile(identity, (full.sum(), 1)), atol=1e-9,
+                         what="the correction on a lattice")
+        else:
+            assert np.abs(standard(phi)[deep] / exact - 1.0).max() > 0.005
+        assert (tensor[:, ~full] == np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])[:, None]).all()
+
+
+def test_the_laplacian_tensor_is_trusted_only_with_its_eigenvalues_between_half_and_two():
+    """The fourth moments' tensor is used only where every eigenvalue lies in (0.5, 2), so
+    that every pair weight ``e^T A e`` stays positive: a tensor whose diagonal and
+    off-diagonal entries are each within bounds but which has a negative eigenvalue is
+    refused."""
+    from solver.kernels.viscous_matrix import _eigenvalues_within
+
+    assert _eigenvalues_within(np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0]), 0.5, 2.0)
+    assert _eigenvalues_within(np.array([1.1, 0.95, 1.0, 0.03, -0.02, 0.01]), 0.5, 2.0)
+    assert not _eigenvalues_within(np.array([0.5, 0.5, 0.5, 0.5, -0.5, 0.5]), 0.5, 2.0)  # eigenvalues -0.5, 1, 1
+    assert not _eigenvalues_within(np.array([2.5, 1.0, 1.0, 0.0, 0.0, 0.0]), 0.5, 2.0)
+    assert not _eigenvalues_within(np.array([0.9, 0.9, 1.0, 0.5, 0.0, 0.0]), 0.5, 2.0)  # 2D block: 0.4 and 1.4
+
+
+def test_the_corrected_viscous_laplacian_is_a_key_of_the_frictional_stress():
+    """``frictional_stress.laplacian = 'corrected'`` gives the implicit step the threshold
+    ``numerics.beta``; by default the standard Laplacian; another value is refused naming
+    the key."""
+    from solver.physics import build_physics
+
+    assert build_physics(load_scene("granular-collapse-2d")).diffusion.corrected_beta is None
+    scene = load_scene("granular-collapse-2d", ["frictional_stress.laplacian='corrected'"])
+    assert build_physics(scene).diffusion.corrected_beta == scene.numerics.beta
+    with pytest.raises(SceneError, match=re.escape("'frictional_stress.laplacian' = 'smooth' is not allowed")):
+        load_scene("granular-collapse-2d", ["frictional_stress.laplacian='smooth'"])
+
+
 def _implicit_step(nu_value, seed=3):
     """One implicit viscous step of a block of fluid particles without walls."""
     from solver.physics.friction import ImplicitViscousDiffusion
