@@ -194,8 +194,8 @@ def gather_rows_in_place(values, order, n, scratch):
 @jit
 def mark_listed(n, rows, table, count, candidates, out):
     """``out[j] = 1`` for every candidate ``j`` listed in the row of a particle with
-    ``rows[i]``, else 0. Parallel over rows: the rows that list the same ``j`` all write
-    ``candidates[j]`` to it, the same value, so the result does not depend on their order."""
+    ``rows[i]``, else 0. Parallel over rows: the rows that list the same candidate all
+    write the same 1 to it, so the result does not depend on their order."""
     for j in prange(n):
         out[j] = 0
     for i in prange(n):
