@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import platform
 import re
 import subprocess
 import sys
@@ -175,8 +176,11 @@ def main(argv=None) -> int:
                             "phase_serial_share_amdahl": {k: 2.0 / v - 1.0 for k, v in per_phase.items()}})
             print(f"  2-thread speed-up {speedup:.2f} (serial share {2.0 / speedup - 1.0:.2f}); per phase: "
                   + ", ".join(f"{k} {v:.2f}" for k, v in per_phase.items()))
-    record = {"benchmark": "explicit_step", "scene": "column-collapse-3d", "dynamic_from_s": DYNAMIC_FROM_S,
-              "runs": results, "scaling": scaling}
+    from workbench.io.provenance import code_version
+
+    record = {"benchmark": "explicit_step", "scene": "column-collapse-3d", "code_version": code_version(),
+              "machine": platform.platform(), "cpus": os.cpu_count(), "python": sys.version.split()[0],
+              "dynamic_from_s": DYNAMIC_FROM_S, "runs": results, "scaling": scaling}
     if args.peer:
         peers = [run_peer(2, args.repeats), run_peer(1, args.repeats)]
         record["peer_pysph_dam_break_3d"] = peers
