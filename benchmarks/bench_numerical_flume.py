@@ -20,6 +20,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import platform
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -30,6 +33,7 @@ from solver.run import Probe, Simulation, SimulationUnstable
 from solver.scene import Temperature, load_scene
 from workbench.commands.figures import NUMERICAL_FLUME_VARIANTS
 from workbench.analysis.gridding import station_profiles
+from workbench.io.provenance import code_version
 from workbench.io.writer import NetcdfWriter
 from workbench.analysis.particles import bulk_front
 from workbench.analysis.uniform_flow import bagnold_coefficient, bagnold_surface_velocity, bagnold_uniform_depth
@@ -155,7 +159,10 @@ def main() -> None:
                 print(f"    uniform Bagnold flow of this discharge: surface {r['uniform_flow_surface_velocity_m_per_s']} m/s, "
                       f"depth {r['uniform_flow_depth_m']} m", flush=True)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps({"d0_m": args.d0, "overrides": args.set, "runs": rows}, indent=1))
+    Path(args.out).write_text(json.dumps({"benchmark": "numerical flume", "code_version": code_version(),
+                                          "machine": platform.platform(), "cpus": os.cpu_count(),
+                                          "python": sys.version.split()[0], "d0_m": args.d0, "overrides": args.set,
+                                          "runs": rows}, indent=1))
     print(f"saved {args.out}")
 
 
