@@ -91,7 +91,7 @@ def operator_checks(sim, full_density) -> dict:
                          ops.LAPLACIAN_STANDARD, s.not_dummy, s.is_fluid, lap, nb.period)
     strong = bulk & (np.abs(field[:n]) > 0.5)
     out["laplacian_along_bed"] = float((lap[:n][strong] / (-k * k * field[:n][strong])).mean())
-    tensor = integ.physics.diffusion._laplacian_tensor(s, nb, c, np.where(s.is_fluid[:n] == 1, 0, -1), {})
+    tensor = integ.physics.diffusion.laplacian_tensor(s, nb, c, np.where(s.is_fluid[:n] == 1, 0, -1), {})
     if tensor is not None:  # the implicit step's corrected Laplacian, its partners and pair weights
         out["laplacian_across_bed_corrected"], out["laplacian_along_bed_corrected"] = _corrected_laplacian_checks(
             s, nb, c, tensor, bulk, z, x, k)

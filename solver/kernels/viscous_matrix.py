@@ -114,6 +114,18 @@ def laplacian_tensors(moments, weight_sum, n, rows, full_density, target, dimens
     k_mat = np.empty((6, 7))
     solution = np.empty(6)
     candidate = np.empty(6)
+    # the fourth moment of each entry (component r's axes with component c's) and the
+    # weight 2 of an off-diagonal component of A, which appears twice in e^T A e
+    moment_of = np.empty((m, m), np.int64)
+    multiplicity = np.empty(m)
+    for r in range(m):
+        a, b = TENSOR_PAIRS[slots[r]]
+        for c in range(m):
+            cc, d = TENSOR_PAIRS[slots[c]]
+            ex = (a == 0) + (b == 0) + (cc == 0) + (d == 0)
+            ey = (a == 1) + (b == 1) + (cc == 1) + (d == 1)
+            moment_of[r, c] = MOMENT_INDEX[ex, ey]
+        multiplicity[r] = 1.0 if TENSOR_PAIRS[slots[r]][0] == TENSOR_PAIRS[slots[r]][1] else 2.0
     for i in range(n):
         tensor[0, i] = 1.0
         tensor[1, i] = 1.0
@@ -124,13 +136,9 @@ def laplacian_tensors(moments, weight_sum, n, rows, full_density, target, dimens
         if not rows[i] or weight_sum[i] < full_density:
             continue
         for r in range(m):
-            a, b = TENSOR_PAIRS[slots[r]]
             for c in range(m):
-                cc, d = TENSOR_PAIRS[slots[c]]
-                ex = (a == 0) + (b == 0) + (cc == 0) + (d == 0)
-                ey = (a == 1) + (b == 1) + (cc == 1) + (d == 1)
-                k_mat[r, c] = moments[i, MOMENT_INDEX[ex, ey]] * (1.0 if cc == d else 2.0)
-            k_mat[r, m] = target if a == b else 0.0
+                k_mat[r, c] = moments[i, moment_of[r, c]] * multiplicity[c]
+            k_mat[r, m] = target if r < dimension else 0.0  # the diagonal components come first
         singular = False
         for col in range(m):
             pivot = col

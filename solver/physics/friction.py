@@ -208,7 +208,7 @@ class ImplicitViscousDiffusion:
         rhs = buffers["rhs"][:, :count]
         rhs[2] = 0.0
         coefficient = constants.laplacian_coefficient  # the standard Laplacian, eq. (15)
-        tensor = self._laplacian_tensor(state, neighbours, constants, row_of, buffers)
+        tensor = self.laplacian_tensor(state, neighbours, constants, row_of, buffers)
         vm.assemble(state.velocity, wall_vel, state.viscosity, state.is_fluid, state.position, n, neighbours.table,
                     neighbours.count, constants.re_m, coefficient, dt, state.viscous_partner, row_of, indptr,
                     row_end, indices, data, rhs, neighbours.period, tensor)
@@ -231,7 +231,7 @@ class ImplicitViscousDiffusion:
         vm.scatter_rows(state.velocity, state.position, dt, selected, ids, count, dimension, held, before, solution,
                         self._increment)
 
-    def _laplacian_tensor(self, state: ParticleState, neighbours: NeighbourList, constants: MpsConstants,
+    def laplacian_tensor(self, state: ParticleState, neighbours: NeighbourList, constants: MpsConstants,
                           row_of: np.ndarray, buffers: dict) -> np.ndarray | None:
         """The rows' corrections of the Laplacian's pair weights (None: the standard
         Laplacian), over the same partners as the matrix."""
