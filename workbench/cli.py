@@ -39,13 +39,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if getattr(args, "func", None) is None:
-        parser.print_help()
-        return EXIT_INPUT
-    from solver.pressure_solvers import PressureSolveError
-    from solver.run import SimulationUnstable
+    try:  # the sub-commands and the solver load in a second or more: Ctrl-C there is one line too
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if getattr(args, "func", None) is None:
+            parser.print_help()
+            return EXIT_INPUT
+        from solver.pressure_solvers import PressureSolveError
+        from solver.run import SimulationUnstable
+    except KeyboardInterrupt:
+        print("workbench: interrupted (SIGINT) while loading, before the command started; nothing done",
+              file=sys.stderr)
+        return EXIT_SIGINT
 
     previous = signal.signal(signal.SIGTERM, _raise_terminated) if _main_thread() else None
     try:
@@ -79,4 +84,10 @@ def _error(args: argparse.Namespace, message: str, code: int) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    code = main()
+    # A Ctrl-C that passed through a library's exec() of a string while loading (scipy's
+    # array-API shim does one) leaves CPython's "unhandled interrupt" flag set although the
+    # interrupt was handled, and under `python -m` the interpreter then kills itself by SIGINT
+    # at exit instead of returning the code. Executing a string clears that flag.
+    exec("pass")
+    sys.exit(code)

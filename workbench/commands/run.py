@@ -54,6 +54,9 @@ def run_command(args: argparse.Namespace) -> int:
     if not args.skip_memory_check:
         check_memory(scene, end)
     writer = NetcdfWriter(args.output, overwrite=args.force)
+    if scene.numerics.relaxation_time_s > 0:  # a minute or more without output otherwise
+        print(f"relaxing the start lattice for {scene.numerics.relaxation_time_s:g} s of simulated time before "
+              "t = 0 (numerics.relaxation_time); Ctrl-C stops without writing", file=sys.stderr, flush=True)
     try:
         sim = Simulation(scene, writers=[writer])
     except (SimulationUnstable, PressureSolveError) as exc:

@@ -149,18 +149,51 @@ def test_a_reader_holding_the_file_open_does_not_stop_the_run(tmp_path):
 @pytest.mark.slow
 def test_sigint_before_the_first_snapshot_is_one_line(tmp_path):
     """Ctrl-C while the scene is prepared (a start lattice relaxed for 20 s of simulated
-    time before t = 0, a minute or more): exit 130, one line, no file."""
+    time before t = 0, a minute or more): exit 130, one line, no file. The signal is sent
+    once the command has said that it relaxes, so that it lands in the relaxation and not
+    in the loading of the modules, however busy the machine."""
     out = tmp_path / "early.nc"
     proc = subprocess.Popen([sys.executable, "-m", "workbench.cli", "run", "hydrostatic-tank-2d", "-o", str(out),
                              "--set", "numerics.relaxation_time=20", "--quiet"], stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    time.sleep(2.0)
+    notice = proc.stderr.readline()
+    assert notice.startswith("relaxing the start lattice for 20 s"), notice
+    time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
-    assert "Traceback" not in err and len(err.strip().splitlines()) <= 2, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
     assert "interrupted while building the scene, before the first snapshot; nothing written" in err
     assert not out.exists() and not list(tmp_path.glob(".*partial"))
+
+
+def test_sigint_through_a_library_exec_still_exits_130(tmp_path):
+    """A Ctrl-C that a library's exec() of a string passed on while the scene was built
+    (the way it happens when the signal lands while scipy loads) ends `python -m
+    workbench.cli` with 130 and the one line, not by SIGINT after the line."""
+    (tmp_path / "sitecustomize.py").write_text(
+        "import solver.run\n"
+        "def _interrupted(self, *args, **kwargs):\n"
+        "    exec('raise KeyboardInterrupt')\n"
+        "solver.run.Simulation.__init__ = _interrupted\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.run([sys.executable, "-m", "workbench.cli", "run", "hydrostatic-tank-2d", "-o",
+                           str(tmp_path / "x.nc"), "--quiet"], stderr=subprocess.PIPE, text=True, env=env, timeout=120)
+    assert proc.returncode == 130, proc.stderr
+    assert "interrupted while building the scene, before the first snapshot; nothing written" in proc.stderr
+
+
+def test_sigint_while_the_modules_load_is_one_line(monkeypatch, capsys):
+    """Ctrl-C in the second or more before a command starts (the sub-commands, the solver
+    and its compiled kernels loading): exit 130 and one line, no traceback."""
+    import workbench.cli as cli
+
+    def interrupted():
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "build_parser", interrupted)
+    assert cli.main(["run", "hydrostatic-tank-2d"]) == 130
+    assert "interrupted (SIGINT) while loading, before the command started" in _error_line(capsys)
 
 
 @pytest.mark.parametrize("damage", ["truncated", "byte-flipped", "foreign"])
