@@ -49,6 +49,8 @@ import numpy as np
 #: (the weakly compressible pressure of one snapshot is noisy)
 PRESSURE_SAMPLE_S = 0.01
 MU_S, MU_2, I0, GRAIN_D_M, BULK_KG_M3, GRAIN_KG_M3, DEPTH_M, G = 0.382, 0.644, 0.279, 5e-3, 1500.0, 2500.0, 0.05, 9.81
+#: m/s, the weakly compressible sound speed of the runs unless --sound-speed says otherwise
+SOUND_SPEED_M_PER_S = 15.0
 
 
 def inertial_number(mu: float) -> float:
@@ -132,7 +134,7 @@ def _corrected_laplacian_checks(s, nb, c, tensor, bulk, z, x, k):
 
 
 def run(slope_deg: float, d0: float, end_s: float, gradient: str = "symmetric", shear_rate: str = "mps",
-        laplacian: str = "mps") -> dict:
+        laplacian: str = "mps", sound_speed: float = SOUND_SPEED_M_PER_S) -> dict:
     from solver.kernels.stress import shear_rate as shear_rate_kernel
     from solver.run import Simulation
     from solver.scene import load_scene
@@ -145,7 +147,7 @@ def run(slope_deg: float, d0: float, end_s: float, gradient: str = "symmetric", 
             "materials.liquid.kinematic_viscosity=1e-6", "physics.frictional_stress=true",
             f"frictional_stress.grain_diameter={GRAIN_D_M}", f"frictional_stress.grain_density={GRAIN_KG_M3}",
             f"frictional_stress.mu_s={MU_S}", f"frictional_stress.mu_2={MU_2}", f"frictional_stress.i0={I0}",
-            f"numerics.end_time={end_s}", f"numerics.d0={d0}", "numerics.sound_speed=15.0",
+            f"numerics.end_time={end_s}", f"numerics.d0={d0}", f"numerics.sound_speed={sound_speed}",
             f"scheme.gradient='{gradient}'", f"frictional_stress.shear_rate='{shear_rate}'",
             f"frictional_stress.laplacian='{laplacian}'"]
     scene = load_scene("periodic-incline-2d", over)
@@ -224,14 +226,16 @@ def run(slope_deg: float, d0: float, end_s: float, gradient: str = "symmetric", 
     summary["shear_rate_scatter_factor"] = {"mean": float(np.mean(factors)), "min": float(np.min(factors)),
                                             "max": float(np.max(factors))}
     summary["operators"] = operator_checks(sim, full_density)
-    return {"slope_deg": slope_deg, "inertial_number": inertial, "d0_m": d0, "depth_m": DEPTH_M, "gradient": gradient,
+    return {"slope_deg": slope_deg, "inertial_number": inertial, "d0_m": d0, "depth_m": DEPTH_M,
+            "sound_speed_m_per_s": sound_speed, "gradient": gradient,
             "shear_rate": shear_rate, "laplacian": laplacian,
             "series": rows,
             "second_half": summary}
 
 
 def convergence_study(slope_deg: float, end_s: float, layer_counts, out: Path, version: str,
-                      gradient: str = "symmetric", shear_rate: str = "mps", laplacian: str = "mps") -> None:
+                      gradient: str = "symmetric", shear_rate: str = "mps", laplacian: str = "mps",
+                      sound_speed: float = SOUND_SPEED_M_PER_S) -> None:
     """:func:`run` at each of ``layer_counts`` layers; the convergence of the second-half
     means into ``out``, rewritten after each resolution (a stopped study keeps what it
     finished)."""
@@ -242,7 +246,7 @@ def convergence_study(slope_deg: float, end_s: float, layer_counts, out: Path, v
     rows = []
     for layers in layer_counts:
         t0 = time.perf_counter()
-        r = run(slope_deg, DEPTH_M / layers, end_s, gradient, shear_rate, laplacian)
+        r = run(slope_deg, DEPTH_M / layers, end_s, gradient, shear_rate, laplacian, sound_speed)
         rows.append({"layers": layers, "d0_m": r["d0_m"], "wall_s": round(time.perf_counter() - t0, 1),
                      **{k: r["second_half"][k] for k in ("u_surface_ratio", "shape_rms",
                                                          "mid_depth_pressure_over_overburden",
@@ -262,7 +266,8 @@ def convergence_study(slope_deg: float, end_s: float, layer_counts, out: Path, v
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps({"benchmark": "mu(I) incline, convergence", "code_version": version,
                                    "machine": platform.platform(), "python": sys.version.split()[0],
-                                   "slope_deg": slope_deg, "end_s": end_s, "gradient": gradient,
+                                   "slope_deg": slope_deg, "end_s": end_s, "sound_speed_m_per_s": sound_speed,
+                                   "gradient": gradient,
                                    "shear_rate": shear_rate, "laplacian": laplacian, "inertial_number":
                                    inertial_number(math.tan(math.radians(slope_deg))), "runs": rows,
                                    "convergence": conv}, indent=1))
@@ -289,17 +294,21 @@ def main() -> None:
     parser.add_argument("--laplacian", default="mps", choices=["mps", "corrected"],
                         help="frictional_stress.laplacian: the implicit viscous step's standard Laplacian, or its "
                              "pair weights corrected by the fourth moments")
+    parser.add_argument("--sound-speed", type=float, default=SOUND_SPEED_M_PER_S,
+                        help="numerics.sound_speed, m/s (default %(default)s; 7.0 is 10 sqrt(g h) of the 5 cm layer, "
+                             "Monaghan's rule of a 1 %% density variation)")
     args = parser.parse_args()
     from workbench.io.provenance import code_version
 
     results = Path(__file__).parent / "results"
     if args.convergence:
         convergence_study(args.slope[0], args.end, args.layers, args.out or results / "mu_i_incline_convergence.json",
-                          code_version(), args.gradient, args.shear_rate, args.laplacian)
+                          code_version(), args.gradient, args.shear_rate, args.laplacian, args.sound_speed)
         return
     args.out = args.out or results / "mu_i_incline.json"
 
-    runs = [run(slope, args.d0, args.end, args.gradient, args.shear_rate, args.laplacian) for slope in args.slope]
+    runs = [run(slope, args.d0, args.end, args.gradient, args.shear_rate, args.laplacian, args.sound_speed)
+            for slope in args.slope]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"benchmark": "mu(I) incline", "code_version": code_version(),
                                     "machine": platform.platform(), "python": sys.version.split()[0],
