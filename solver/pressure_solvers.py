@@ -78,6 +78,14 @@ class PressureSolverRunner:
         """Drop the preconditioner (rebuilt at the next solve)."""
         self._preconditioner = None
 
+    def __getstate__(self) -> dict:
+        """Pickled without its preconditioner (an operator over closures, which pickle
+        cannot take): the next solve after loading builds a fresh one, as after
+        :meth:`invalidate`."""
+        state = self.__dict__.copy()
+        state.update(_preconditioner=None, _uses=0, _ids=None)
+        return state
+
     def _build(self, matrix: sp.csr_matrix):
         if self.kind is PressureSolver.AUTO:
             raise ValueError("resolve 'auto' first (solver.semi_implicit.resolved_solver)")

@@ -2,6 +2,8 @@
 PPE matrix to its tolerance (true relative residual), warm starts cut the iterations,
 CG agrees with BiCGSTAB on the symmetric matrix, and a solve that cannot converge raises
 an error naming the step, the time and the residual."""
+import pickle
+
 import numpy as np
 import pytest
 
@@ -71,3 +73,19 @@ def test_preconditioner_follows_a_renumbering_of_the_same_particles(kind):
     # other particles: the preconditioner is rebuilt
     _, third = runner.solve(permuted.tocsr(), rhs[order], np.zeros(n), ids=ids[order] + 1)
     assert third.preconditioner_built
+
+
+@pytest.mark.parametrize("kind", [k for k in PressureSolver if k is not PressureSolver.AUTO])
+def test_a_runner_pickled_after_a_solve_solves_as_a_fresh_one(kind):
+    """A runner holding a preconditioner pickles (a paused integrator can be saved) and,
+    loaded, solves to the bit as the runner does once its preconditioner is dropped."""
+    matrix, rhs = _system()
+    runner = PressureSolverRunner(kind, rtol=1e-8, max_iterations=2000)
+    runner.solve(matrix, rhs, np.zeros_like(rhs))
+    loaded = pickle.loads(pickle.dumps(runner))
+    runner.invalidate()
+    start = 0.5 * np.linalg.solve(matrix.toarray(), rhs)
+    x_loaded, stats_loaded = loaded.solve(matrix, rhs, start.copy())
+    x_kept, stats_kept = runner.solve(matrix, rhs, start.copy())
+    assert stats_loaded.preconditioner_built and stats_loaded.iterations == stats_kept.iterations
+    assert np.array_equal(x_loaded, x_kept)
