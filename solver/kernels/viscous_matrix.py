@@ -125,7 +125,7 @@ def laplacian_tensors(moments, weight_sum, n, rows, full_density, target, dimens
             ex = (a == 0) + (b == 0) + (cc == 0) + (d == 0)
             ey = (a == 1) + (b == 1) + (cc == 1) + (d == 1)
             moment_of[r, c] = MOMENT_INDEX[ex, ey]
-        multiplicity[r] = 1.0 if TENSOR_PAIRS[slots[r]][0] == TENSOR_PAIRS[slots[r]][1] else 2.0
+        multiplicity[r] = 1.0 if a == b else 2.0
     for i in range(n):
         tensor[0, i] = 1.0
         tensor[1, i] = 1.0
